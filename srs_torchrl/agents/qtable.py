@@ -1,0 +1,75 @@
+"""A tabular action-value function with a leading run dimension, and its Boltzmann policy."""
+from __future__ import annotations
+
+import torch
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.modules import ProbabilisticActor
+
+__all__ = ["QTable", "BoltzmannLogits", "boltzmann_actor"]
+
+
+class QTable(nn.Module):
+    """``Q[r, s, a]`` for ``runs`` independent learners; ``forward(state) -> Q[r, state, :]``.
+
+    ``state`` is ``[R]`` or ``[R, ...]`` long (one state per run, optionally with extra dims such
+    as time); the output has one more trailing dim of size ``num_actions``.
+
+    Examples:
+        >>> q = QTable(runs=2, num_states=5, num_actions=3)
+        >>> q(torch.tensor([0, 4])).shape
+        torch.Size([2, 3])
+    """
+
+    def __init__(self, runs: int, num_states: int, num_actions: int, init: float = 0.0):
+        super().__init__()
+        if runs < 1 or num_states < 1 or num_actions < 1:
+            raise ValueError(f"QTable needs runs, num_states, num_actions >= 1, got {runs}, {num_states}, {num_actions}")
+        self.table = nn.Parameter(torch.full((runs, num_states, num_actions), float(init)))
+
+    @property
+    def runs(self) -> int:
+        return self.table.shape[0]
+
+    def forward(self, state: torch.Tensor) -> torch.Tensor:
+        state = state.long()
+        run = torch.arange(self.runs, device=state.device).reshape(-1, *([1] * (state.ndim - 1)))
+        return self.table[run, state]
+
+
+class BoltzmannLogits(nn.Module):
+    """``logits = Q / temperature`` (a softmax policy over action values)."""
+
+    def __init__(self, temperature: float):
+        super().__init__()
+        if not temperature > 0:
+            raise ValueError(f"temperature={temperature} must be > 0")
+        self.temperature = float(temperature)
+
+    def forward(self, action_value: torch.Tensor) -> torch.Tensor:
+        return action_value / self.temperature
+
+
+def boltzmann_actor(qtable: QTable, temperature: float, action_spec=None) -> ProbabilisticActor:
+    """A ``ProbabilisticActor`` sampling ``action ~ softmax(Q(s, .) / temperature)``.
+
+    Writes ``action_value``, ``logits`` and ``action`` into the tensordict.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> actor = boltzmann_actor(QTable(2, 5, 4), temperature=1.0)
+        >>> actor(TensorDict({"observation": torch.tensor([0, 3])}, [2]))["action"].shape
+        torch.Size([2])
+    """
+    module = TensorDictSequential(
+        TensorDictModule(qtable, in_keys=["observation"], out_keys=["action_value"]),
+        TensorDictModule(BoltzmannLogits(temperature), in_keys=["action_value"], out_keys=["logits"]),
+    )
+    return ProbabilisticActor(
+        module,
+        in_keys=["logits"],
+        out_keys=["action"],
+        distribution_class=torch.distributions.Categorical,
+        spec=action_spec,
+        return_log_prob=False,
+    )

@@ -1,0 +1,124 @@
+"""``SARSALoss``: tabular SARSA as a TorchRL loss module."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.objectives import LossModule
+from torchrl.objectives.utils import ValueEstimators
+
+from srs_torchrl.agents.qtable import QTable
+
+__all__ = ["SARSALoss", "SARSA_TARGETS"]
+
+#: ``sarsa``: Q(s', a') with a' the action executed next (true SARSA).
+#: ``expected``: sum_a' pi(a'|s') Q(s', a') (expected SARSA).
+#: ``fresh``: Q(s', a') with a' freshly sampled from pi(.|s') (the authors' code).
+SARSA_TARGETS = ("sarsa", "expected", "fresh")
+
+
+class SARSALoss(LossModule):
+    """Half the squared SARSA TD error, summed over runs (and any other batch dims).
+
+    The gradient of ``0.5 * (y - Q(s, a))**2`` with ``y`` detached is ``-(y - Q(s, a))``, so one
+    plain SGD step with learning rate ``alpha`` on this loss is exactly the tabular update
+    ``Q(s, a) += alpha * (r + gamma * Q(s', a') * (1 - terminated) - Q(s, a))`` for every run at
+    once (summing, not averaging, keeps each run's step size ``alpha``). Truncated transitions
+    bootstrap: only ``terminated`` stops the target.
+
+    Args:
+        qtable: the :class:`QTable`.
+        target: one of :data:`SARSA_TARGETS`.
+        temperature: the Boltzmann temperature, used by the ``expected`` and ``fresh`` targets.
+
+    Examples:
+        >>> loss = SARSALoss(QTable(runs=1, num_states=3, num_actions=2))
+        >>> loss.make_value_estimator(gamma=0.9)
+        >>> td = TensorDict({"observation": torch.tensor([0]), "action": torch.tensor([1]),
+        ...     "next": {"observation": torch.tensor([2]), "action": torch.tensor([0]),
+        ...              "reward": torch.ones(1, 1), "terminated": torch.zeros(1, 1, dtype=torch.bool)}}, [1])
+        >>> loss(td)["loss_qvalue"]
+        tensor(0.5000, grad_fn=<MulBackward0>)
+    """
+
+    @dataclass
+    class _AcceptedKeys:
+        """Tensordict keys read by the loss; change them with ``set_keys``.
+
+        Attributes:
+            observation: state entry (and ``("next", observation)``).
+            action: action entry; the executed next action is read at ``("next", action)``.
+            reward: reward entry under ``"next"``.
+            terminated: termination entry under ``"next"``.
+            priority: where the absolute TD error is written.
+        """
+
+        observation: NestedKey = "observation"
+        action: NestedKey = "action"
+        reward: NestedKey = "reward"
+        terminated: NestedKey = "terminated"
+        priority: NestedKey = "td_error"
+
+    tensor_keys: _AcceptedKeys
+    default_keys = _AcceptedKeys
+    default_value_estimator = ValueEstimators.TD0
+    qtable: QTable
+
+    def __init__(self, qtable: QTable, target: str = "sarsa", temperature: float = 1.0):
+        super().__init__()
+        if target not in SARSA_TARGETS:
+            raise ValueError(f"target={target!r}: expected one of {SARSA_TARGETS}")
+        if target != "sarsa" and not temperature > 0:
+            raise ValueError(f"temperature={temperature} must be > 0")
+        self.qtable = qtable
+        self.target = target
+        self.temperature = float(temperature)
+        self.gamma = 0.99
+        self.generator: torch.Generator | None = None
+
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        pass
+
+    def make_value_estimator(self, value_type: ValueEstimators = None, **hyperparams) -> None:
+        """Sets the one-step (TD(0)) target's discount: ``make_value_estimator(gamma=0.99)``."""
+        value_type = self.default_value_estimator if value_type is None else value_type
+        if value_type != ValueEstimators.TD0:
+            raise NotImplementedError(f"SARSALoss supports the TD(0) target only, got {value_type}")
+        gamma = float(hyperparams.get("gamma", self.gamma))
+        if not 0.0 <= gamma <= 1.0:
+            raise ValueError(f"gamma={gamma} must be in [0, 1]")
+        self.gamma = gamma
+
+    def next_value(self, q_next: torch.Tensor, next_action: torch.Tensor | None) -> torch.Tensor:
+        """The bootstrap value at s' under the chosen target rule."""
+        if self.target == "expected":
+            return (torch.softmax(q_next / self.temperature, -1) * q_next).sum(-1)
+        if self.target == "fresh":
+            probs = torch.softmax(q_next / self.temperature, -1).reshape(-1, q_next.shape[-1])
+            a = torch.multinomial(probs, 1, generator=self.generator).reshape(q_next.shape[:-1])
+            return q_next.gather(-1, a.unsqueeze(-1)).squeeze(-1)
+        if next_action is None:
+            raise KeyError("target='sarsa' needs the executed next action at ('next', action)")
+        return q_next.gather(-1, next_action.long().unsqueeze(-1)).squeeze(-1)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        keys = self.tensor_keys
+        obs = tensordict.get(keys.observation)
+        action = tensordict.get(keys.action).long()
+        nxt = tensordict.get("next")
+        q = self.qtable(obs).gather(-1, action.unsqueeze(-1)).squeeze(-1)
+        with torch.no_grad():
+            q_next = self.qtable(nxt.get(keys.observation))
+            next_action = nxt.get(keys.action, None) if self.target == "sarsa" else None
+            v_next = self.next_value(q_next, next_action)
+            reward = nxt.get(keys.reward).reshape(q.shape)
+            terminated = nxt.get(keys.terminated).reshape(q.shape)
+            target = reward + self.gamma * torch.where(terminated, torch.zeros_like(v_next), v_next)
+        td_error = target - q
+        loss = 0.5 * (td_error**2).sum()
+        return TensorDict(
+            {"loss_qvalue": loss, "td_error": td_error.detach().abs(), "target_value": target.detach()},
+            batch_size=[],
+        )

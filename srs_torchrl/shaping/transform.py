@@ -1,0 +1,249 @@
+"""``SubgoalShaping``: subgoal-based potential shaping as a TorchRL transform."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs.transforms import Transform
+
+from srs_torchrl.shaping.achievers import Achiever, ExactAchiever
+from srs_torchrl.shaping.potentials import CounterPotential, Potential
+from srs_torchrl.shaping.series import SubgoalSeries
+
+__all__ = ["SubgoalShaping", "TERMINAL_POTENTIALS"]
+
+#: ``zero``: Phi(terminal) = 0 (Grzes 2017; policy invariant in episodic tasks).
+#: ``authors``: never zeroed, as in the paper authors' code.
+TERMINAL_POTENTIALS = ("zero", "authors")
+
+
+class SubgoalShaping(Transform):
+    """Adds ``gamma * Phi(h') - Phi(h)`` to the reward, with ``Phi`` over the subgoal history.
+
+    The transform keeps, per env, the abstract state of the subgoal series (``subgoal_node``:
+    the last subgoal achieved, 0 for none) and the number of subgoals achieved in order
+    (``subgoal_count``); a step whose next observation achieves a successor of the current node
+    advances both (at most one subgoal per step). The potential ``Phi`` is a
+    :class:`~srs_torchrl.shaping.potentials.Potential` of them (``counter``: ``eta * count``;
+    ``naive``: ``eta`` on subgoal states). The env's own reward is kept under ``env_reward_key``
+    and ``reward_key`` receives the shaped reward. On termination the potential of the next
+    state is 0 by default (``terminal_potential="zero"``); a truncation keeps it, so learners
+    bootstrap through time limits. All entries are reset to 0 on full and partial resets.
+
+    Args:
+        series: the subgoal series, one per env (``num_series == env batch numel``) or one for
+            all envs.
+        achiever: when an observation achieves a subgoal (default :class:`ExactAchiever`).
+        potential: a :class:`Potential` (default ``CounterPotential(eta=1.0)``).
+        gamma: the learner's discount factor.
+        terminal_potential: ``"zero"`` or ``"authors"`` (never zeroed).
+        in_key: the observation entry the achiever reads.
+        reward_key: the reward entry to shape.
+        env_reward_key: where the unshaped env reward is kept.
+        count_key, node_key, potential_key: the entries this transform maintains.
+        terminated_key: the termination entry (truncation is not termination).
+
+    Examples:
+        >>> from torchrl.envs import TransformedEnv, StepCounter
+        >>> from srs_torchrl.envs import FourRoomsEnv
+        >>> series = SubgoalSeries.ordered([[25, 62]])  # two hallways, in order
+        >>> env = TransformedEnv(
+        ...     FourRoomsEnv(batch_size=[8]),
+        ...     SubgoalShaping(series, potential=CounterPotential(eta=0.01), gamma=0.99),
+        ... )
+        >>> td = env.rollout(5)
+        >>> sorted(k for k in td["next"].keys() if k.startswith(("subgoal", "env_")))
+        ['env_reward', 'subgoal_count', 'subgoal_node', 'subgoal_potential']
+    """
+
+    invertible = False
+
+    def __init__(
+        self,
+        series: SubgoalSeries,
+        achiever: Achiever | None = None,
+        potential: Potential | None = None,
+        gamma: float = 0.99,
+        terminal_potential: str = "zero",
+        in_key: NestedKey = "observation",
+        reward_key: NestedKey = "reward",
+        env_reward_key: NestedKey = "env_reward",
+        count_key: NestedKey = "subgoal_count",
+        node_key: NestedKey = "subgoal_node",
+        potential_key: NestedKey = "subgoal_potential",
+        terminated_key: NestedKey = "terminated",
+    ):
+        if not isinstance(series, SubgoalSeries):
+            raise ValueError(f"series must be a SubgoalSeries, got {type(series).__name__}")
+        if not 0.0 <= gamma <= 1.0:
+            raise ValueError(f"gamma={gamma} must be in [0, 1]")
+        if terminal_potential not in TERMINAL_POTENTIALS:
+            raise ValueError(f"terminal_potential={terminal_potential!r}: expected one of {TERMINAL_POTENTIALS}")
+        for name, key in (("count_key", count_key), ("node_key", node_key), ("potential_key", potential_key),
+                          ("env_reward_key", env_reward_key)):
+            if not isinstance(key, (str, tuple)):
+                raise ValueError(f"{name} must be a string or a tuple of strings, got {key!r}")
+        super().__init__(
+            in_keys=[in_key, reward_key],
+            out_keys=[reward_key, env_reward_key, count_key, node_key, potential_key],
+        )
+        self.achiever = ExactAchiever() if achiever is None else achiever
+        self.potential = CounterPotential(1.0) if potential is None else potential
+        self.gamma = float(gamma)
+        self.terminal_potential = terminal_potential
+        self.in_key, self.reward_key, self.env_reward_key = in_key, reward_key, env_reward_key
+        self.count_key, self.node_key, self.potential_key = count_key, node_key, potential_key
+        self.terminated_key = terminated_key
+        self.register_buffer("centres", series.centres.clone())
+        self.register_buffer("successors", series.successors.clone())
+        self.register_buffer("valid", series.valid.clone())
+        self.register_buffer("labels", series.labels.clone())
+
+    # -- bookkeeping -----------------------------------------------------------------------
+    @property
+    def num_subgoals(self) -> int:
+        return self.centres.shape[1]
+
+    @property
+    def reset_key(self) -> NestedKey:
+        parent = self.parent
+        if parent is not None and parent._filtered_reset_keys:
+            return parent._filtered_reset_keys[0]
+        return "_reset"
+
+    def _flat(self, value: torch.Tensor, batch: torch.Size) -> torch.Tensor:
+        n = batch.numel()
+        if self.centres.shape[0] not in (1, n):
+            raise ValueError(
+                f"the transform holds {self.centres.shape[0]} subgoal series but the env batch {tuple(batch)} "
+                f"has {n} envs: give one series per env or a single series for all"
+            )
+        return value.reshape(n, -1)
+
+    def _advance(self, obs: torch.Tensor, node: torch.Tensor, count: torch.Tensor, batch: torch.Size):
+        """New node, count and on-subgoal flag after observing ``obs``; all flat ``[n]``."""
+        flat_obs = self._flat(obs, batch)
+        hits = self.achiever(flat_obs, self.centres) & self.valid  # [n, K]
+        node = node.reshape(-1)
+        if self.successors.shape[0] == 1:
+            succ = self.successors[0][node]
+        else:
+            succ = self.successors[torch.arange(node.shape[0], device=node.device), node]
+        cand = succ[:, 1:] & hits
+        advance = cand.any(-1)
+        # The first achieved successor (lowest index) wins; argmax on bool-as-int picks it.
+        new_node = torch.where(advance, cand.to(torch.uint8).argmax(-1) + 1, node)
+        return new_node, count.reshape(-1) + advance.to(count.dtype), hits.any(-1)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        shape = self._state_shape(tensordict_reset.batch_size)
+        reset = tensordict.get(self.reset_key, default=None) if tensordict is not None else None
+        device = tensordict_reset.device or self.centres.device
+        for key, dtype in ((self.count_key, torch.long), (self.node_key, torch.long),
+                           (self.potential_key, torch.float32)):
+            value = None if tensordict is None else tensordict.get(key, default=None)
+            if value is None or reset is None:
+                value = torch.zeros(shape, dtype=dtype, device=device)
+            else:
+                value = torch.where(reset.reshape(shape), torch.zeros((), dtype=dtype, device=device), value.reshape(shape))
+            tensordict_reset.set(key, value)
+        return tensordict_reset
+
+    def _state_shape(self, batch: torch.Size) -> torch.Size:
+        return torch.Size((*batch, 1))
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        batch = next_tensordict.batch_size
+        shape = self._state_shape(batch)
+        node = tensordict.get(self.node_key)
+        count = tensordict.get(self.count_key)
+        phi = tensordict.get(self.potential_key)
+        new_node, new_count, on_subgoal = self._advance(next_tensordict.get(self.in_key), node, count, batch)
+        new_node, new_count, on_subgoal = new_node.reshape(shape), new_count.reshape(shape), on_subgoal.reshape(shape)
+        phi_next = self.potential(new_count, new_node, on_subgoal).reshape(shape)
+        phi_target = phi_next
+        if self.terminal_potential == "zero":
+            terminated = next_tensordict.get(self.terminated_key).reshape(shape)
+            phi_target = torch.where(terminated, torch.zeros_like(phi_next), phi_next)
+        reward = next_tensordict.get(self.reward_key)
+        shaping = (self.gamma * phi_target - phi.reshape(shape)).reshape(reward.shape)
+        next_tensordict.set(self.env_reward_key, reward)
+        next_tensordict.set(self.reward_key, reward + shaping.to(reward.dtype))
+        next_tensordict.set(self.count_key, new_count)
+        next_tensordict.set(self.node_key, new_node)
+        next_tensordict.set(self.potential_key, phi_next)
+        return next_tensordict
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        raise RuntimeError(
+            "SubgoalShaping needs the env's step/reset sequence to track subgoal progress; "
+            "use it inside a TransformedEnv, not on a stored tensordict."
+        )
+
+    # -- specs -----------------------------------------------------------------------------
+    def _state_specs(self, batch: torch.Size, device) -> Composite:
+        shape = self._state_shape(batch)
+        k = self.num_subgoals
+        return Composite(
+            {
+                self.count_key: Bounded(0, k, shape=shape, dtype=torch.int64, device=device),
+                self.node_key: Bounded(0, k, shape=shape, dtype=torch.int64, device=device),
+                self.potential_key: Unbounded(shape=shape, dtype=torch.float32, device=device),
+            },
+            shape=batch,
+            device=device,
+        )
+
+    def _check_observation(self, observation_spec: Composite) -> None:
+        """Subgoals must match the observation's dims and lie inside its space."""
+        if self.in_key not in observation_spec.keys(True):
+            raise ValueError(f"in_key={self.in_key!r} is not an observation of the env: {list(observation_spec.keys(True))}")
+        spec = observation_spec[self.in_key]
+        batch = observation_spec.shape
+        event = spec.shape[len(batch):]
+        obs_dim = int(torch.Size(event).numel()) if len(event) else 1
+        d = self.achiever.state_dim(obs_dim)
+        if d != self.centres.shape[-1]:
+            raise ValueError(
+                f"subgoals have {self.centres.shape[-1]} dims but the achiever compares {d} observation dims "
+                f"of {self.in_key!r} (shape {tuple(event)}): mismatched dims"
+            )
+        centres = self.centres[self.valid]  # [M, d]
+        if isinstance(spec, Categorical):
+            n = spec.space.n
+            bad = centres[(centres < 0) | (centres >= n) | (centres != centres.round())]
+            if bad.numel():
+                raise ValueError(
+                    f"subgoal state {bad[0].item():g} is outside the env's state space: expected an integer in 0..{n - 1}"
+                )
+        elif isinstance(spec, Bounded):
+            low = spec.space.low.reshape(*spec.space.low.shape[: len(batch)], -1)
+            high = spec.space.high.reshape(*spec.space.high.shape[: len(batch)], -1)
+            low = low.reshape(-1, low.shape[-1])[0].to(centres.dtype)
+            high = high.reshape(-1, high.shape[-1])[0].to(centres.dtype)
+            if self.achiever.indices is not None:
+                low, high = low[self.achiever.indices], high[self.achiever.indices]
+            outside = ((centres < low) | (centres > high)).any(-1)
+            if outside.any():
+                raise ValueError(
+                    f"subgoal {centres[outside][0].tolist()} is outside the observation bounds "
+                    f"[{low.tolist()}, {high.tolist()}] of {self.in_key!r}"
+                )
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        self._check_observation(observation_spec)
+        observation_spec.update(self._state_specs(observation_spec.shape, observation_spec.device))
+        return observation_spec
+
+    def transform_reward_spec(self, reward_spec: Composite) -> Composite:
+        reward_spec[self.env_reward_key] = reward_spec[self.reward_key].clone()
+        return reward_spec
+
+    def transform_input_spec(self, input_spec: Composite) -> Composite:
+        state_spec = input_spec["full_state_spec"]
+        if state_spec is None:
+            state_spec = Composite(shape=input_spec.shape, device=input_spec.device)
+        state_spec.update(self._state_specs(input_spec.shape, input_spec.device))
+        input_spec["full_state_spec"] = state_spec
+        return input_spec
