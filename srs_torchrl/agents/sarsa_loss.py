@@ -53,6 +53,8 @@ class SARSALoss(LossModule):
             reward: reward entry under ``"next"``.
             terminated: termination entry under ``"next"``.
             priority: where the absolute TD error is written.
+            mask: optional bool entry; transitions where it is False do not contribute (a run
+                that has used up its episode budget stops learning).
         """
 
         observation: NestedKey = "observation"
@@ -60,6 +62,7 @@ class SARSALoss(LossModule):
         reward: NestedKey = "reward"
         terminated: NestedKey = "terminated"
         priority: NestedKey = "td_error"
+        mask: NestedKey = "learn_mask"
 
     tensor_keys: _AcceptedKeys
     default_keys = _AcceptedKeys
@@ -117,6 +120,9 @@ class SARSALoss(LossModule):
             terminated = nxt.get(keys.terminated).reshape(q.shape)
             target = reward + self.gamma * torch.where(terminated, torch.zeros_like(v_next), v_next)
         td_error = target - q
+        mask = tensordict.get(keys.mask, None)
+        if mask is not None:
+            td_error = torch.where(mask.reshape(q.shape), td_error, torch.zeros_like(td_error))
         loss = 0.5 * (td_error**2).sum()
         return TensorDict(
             {"loss_qvalue": loss, "td_error": td_error.detach().abs(), "target_value": target.detach()},

@@ -1,0 +1,26 @@
+# Root config of `python -m srs_torchrl.train`. Every number is overridable on the command
+# line (`runs=10 episodes=200 shaping.eta=0.1 env.max_steps=500`), every group by name.
+defaults:
+  - train_schema          # the TrainConfig dataclass: unknown keys and wrong types fail here
+  - env: fourrooms        # the domain and its paper settings: fourrooms
+  - agent: ${env}         # the domain's learner from the paper (fourrooms -> sarsa); agent=sarsa picks one
+  - shaping: hsrs         # none | hsrs | rsrs | nrs
+  - logger: tensorboard   # tensorboard | none
+  - experiment: null      # presets that change several groups: fourrooms_authors, ...
+  - _self_
+
+runs: 100          # independent runs per subgoal series (10 human series x 100 = 1000 envs)
+episodes: 1000     # episodes each run learns for
+seed: 0
+device: cpu
+steps_per_batch: 1 # env steps per collector batch; 1 = exact online SARSA
+progress: true
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${hydra:runtime.choices.env}_${hydra:runtime.choices.shaping}_seed${seed}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra:job.num}_${hydra:runtime.choices.env}_${hydra:runtime.choices.shaping}_seed${seed}
+  job:
+    chdir: false

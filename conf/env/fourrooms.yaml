@@ -1,0 +1,22 @@
+# Four-rooms (Sutton, Precup & Singh 1999) with the paper's settings; tabular SARSA.
+#   python -m srs_torchrl.train env=fourrooms shaping=hsrs
+defaults:
+  - fourrooms_schema
+  - _self_
+
+name: fourrooms
+layout: null            # path to a text map ('w' = wall); null = the paper's 13x13 map
+start: 0                # state 0 = cell (1, 1)
+goal: null              # null = last free cell: 103 = cell (11, 11)
+slip: 0.3333333333333333  # "the action failed with probability 0.33"
+slip_mode: sutton       # sutton: one of the other three actions | uniform_neighbour
+goal_reward: 1.0
+max_steps: 1000         # episode cap (a truncation: learners bootstrap through it)
+eta: 0.01               # HSRS/RSRS eta (paper: grid 0.01, 0.1, 1, 10, 100 -> 0.01)
+nrs_eta: 0.01           # NRS eta (paper: 0.01)
+achiever:
+  kind: exact           # a subgoal is a cell: achieved on entering it
+metrics:
+  thresholds: [500, 300, 100, 50]  # the paper's time-to-threshold steps
+  smoothing: 1          # no moving average in four-rooms
+  asymptotic_window: 100  # last 100 episodes (the paper does not state its window)

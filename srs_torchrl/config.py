@@ -1,0 +1,101 @@
+"""Structured configs: every YAML group in ``conf/`` extends one of these dataclasses.
+
+Registered in Hydra's ConfigStore under ``<group>/<name>_schema``, so a key that does not exist
+or a value of the wrong type fails when the config is composed, with Hydra's message.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, List, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+
+@dataclass
+class AchieverConfig:
+    """When an observation achieves a subgoal: ``exact`` | ``radius`` | ``box``."""
+
+    kind: str = "exact"
+    radius: Optional[float] = None  # radius achiever; null = the radius column of the subgoal file
+    half_widths: Optional[List[float]] = None  # box achiever
+    indices: Optional[List[int]] = None  # observation dims compared; null = all
+
+
+@dataclass
+class MetricsConfig:
+    """The paper's performance measures for a domain."""
+
+    thresholds: List[float] = MISSING  # time to threshold: first episode with steps <= threshold
+    smoothing: int = 1  # simple moving average window over episodes before thresholding
+    asymptotic_window: int = 100  # asymptotic performance = mean steps of the last N episodes
+
+
+@dataclass
+class FourRoomsEnvConfig:
+    name: str = "fourrooms"
+    layout: Optional[str] = None  # path to a text layout ('w' = wall); null = the paper's map
+    start: int = 0
+    goal: Optional[int] = None  # null = the last free cell (103 on the paper's map)
+    slip: float = 0.3333333333333333  # the paper: an action fails with probability 0.33
+    slip_mode: str = "sutton"  # sutton (one of the other 3 actions) | uniform_neighbour
+    goal_reward: float = 1.0
+    max_steps: int = 1000  # time limit per episode (a truncation)
+    eta: float = 0.01  # HSRS/RSRS eta of this domain (the paper's grid search)
+    nrs_eta: float = 0.01  # NRS eta of this domain
+    achiever: AchieverConfig = field(default_factory=AchieverConfig)
+    metrics: MetricsConfig = field(default_factory=lambda: MetricsConfig(thresholds=[500, 300, 100, 50]))
+
+
+@dataclass
+class SARSAConfig:
+    name: str = "sarsa"
+    lr: float = 0.01  # paper text; the authors' code used 0.25
+    gamma: float = 0.99
+    temperature: float = 0.01  # not stated in the paper; the authors' code used 0.01
+    target: str = "sarsa"  # sarsa (executed next action) | expected | fresh (authors')
+    init: float = 0.0  # initial Q value
+
+
+@dataclass
+class ShapingConfig:
+    """``none`` is the base learner; ``hsrs``/``rsrs``/``nrs`` the paper's shaping methods."""
+
+    name: str = "none"
+    potential: str = "none"  # none | counter (SRS) | naive (NRS)
+    subgoals: str = "human"  # human | random (the paper's files) | generate (fresh random) | path.csv
+    eta: float = 0.0
+    terminal_potential: str = "zero"  # zero (Phi(terminal) = 0) | authors (never zeroed)
+    generate_series: int = 10  # subgoals=generate: how many random series
+    generate_length: int = 2  # subgoals=generate: subgoals per series
+    generate_seed: Optional[int] = None  # null = the job's seed
+
+
+@dataclass
+class LoggerConfig:
+    name: str = "tensorboard"  # tensorboard | none
+    log_interval: int = 50  # collector iterations between TensorBoard points
+
+
+@dataclass
+class TrainConfig:
+    env: Any = MISSING
+    agent: Any = MISSING
+    shaping: ShapingConfig = MISSING
+    logger: LoggerConfig = MISSING
+    runs: int = 100  # independent runs per subgoal series (the base learner: runs in total)
+    episodes: int = 1000  # episodes each run learns for
+    seed: int = 0
+    device: str = "cpu"
+    steps_per_batch: int = 1  # env steps per collector batch per env; 1 = exact online SARSA
+    progress: bool = True  # show a progress bar
+    output_dir: str = "${hydra:runtime.output_dir}"
+
+
+def register_configs() -> None:
+    cs = ConfigStore.instance()
+    cs.store(name="train_schema", node=TrainConfig)
+    cs.store(group="env", name="fourrooms_schema", node=FourRoomsEnvConfig)
+    cs.store(group="agent", name="sarsa_schema", node=SARSAConfig)
+    cs.store(group="shaping", name="shaping_schema", node=ShapingConfig)
+    cs.store(group="logger", name="logger_schema", node=LoggerConfig)

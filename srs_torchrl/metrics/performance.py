@@ -1,0 +1,64 @@
+"""The paper's performance measures: time to threshold and asymptotic performance."""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+
+__all__ = ["moving_average", "time_to_threshold", "asymptotic_performance"]
+
+
+def moving_average(curves: torch.Tensor, window: int) -> torch.Tensor:
+    """Trailing simple moving average along the last dim; the first ``window - 1`` are NaN.
+
+    Examples:
+        >>> moving_average(torch.tensor([[4.0, 2.0, 0.0]]), 2)
+        tensor([[nan, 3., 1.]], dtype=torch.float64)
+    """
+    if window < 1:
+        raise ValueError(f"window={window} must be >= 1")
+    x = curves.double()
+    if window == 1:
+        return x.clone()
+    c = torch.nn.functional.pad(x.cumsum(-1), (1, 0))
+    out = (c[..., window:] - c[..., :-window]) / window
+    return torch.cat([torch.full((*x.shape[:-1], window - 1), math.nan, dtype=x.dtype), out], -1)
+
+
+def time_to_threshold(
+    steps: torch.Tensor, thresholds: Sequence[float], window: int = 1, reached_goal: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Episodes (1-based) until a run's (smoothed) episode length first falls to ``<= threshold``.
+
+    ``steps`` is ``[runs, episodes]``. A run that never reaches a threshold gets NaN (censored:
+    count these, do not cap them). ``reached_goal`` (bool ``[runs, episodes]``) marks episodes
+    that ended at the goal; an episode cut by the time limit never counts as reaching a
+    threshold, however short the limit.
+
+    Examples:
+        >>> time_to_threshold(torch.tensor([[900.0, 400.0, 40.0], [900.0, 900.0, 900.0]]), [500, 50])
+        tensor([[2., 3.],
+                [nan, nan]], dtype=torch.float64)
+    """
+    smoothed = moving_average(steps, window)
+    out = torch.full((steps.shape[0], len(thresholds)), math.nan, dtype=torch.float64)
+    for j, thr in enumerate(thresholds):
+        hit = smoothed <= thr  # NaN compares False
+        if reached_goal is not None:
+            hit &= reached_goal.bool()
+        first = hit.double().argmax(-1)
+        out[:, j] = torch.where(hit.any(-1), first.double() + 1, torch.tensor(math.nan, dtype=torch.float64))
+    return out
+
+
+def asymptotic_performance(steps: torch.Tensor, window: int) -> torch.Tensor:
+    """Mean episode length of each run over its last ``window`` episodes.
+
+    Examples:
+        >>> asymptotic_performance(torch.tensor([[100.0, 20.0, 18.0]]), 2)
+        tensor([19.], dtype=torch.float64)
+    """
+    if not 1 <= window <= steps.shape[-1]:
+        raise ValueError(f"asymptotic window={window} must be in 1..{steps.shape[-1]} (the episodes run)")
+    return steps[..., -window:].double().mean(-1)

@@ -1,0 +1,194 @@
+"""The online training loop: a ``Collector`` over the batched env, one TD update per batch."""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import torch
+from tensordict import TensorDict
+from torchrl.collectors import Collector
+
+from srs_torchrl.training.builders import Experiment
+from srs_torchrl.training.episode_log import EpisodeLog
+
+__all__ = ["OnlineTrainer", "TrainStats"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class TrainStats:
+    env_steps: int = 0
+    iterations: int = 0
+    wall_s: float = 0.0
+    td_error_sum: float = 0.0
+    td_error_count: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+class OnlineTrainer:
+    """Runs every env of the batch until each has learned for exactly ``episodes`` episodes.
+
+    Each collector batch holds ``steps_per_batch`` steps of every env. A transition needs the
+    action executed next (true SARSA), which is the first action of the next batch, so the last
+    step of a batch waits for the next one; with ``steps_per_batch=1`` this is exact online
+    SARSA: ``a'`` is drawn before ``Q(s, a)`` is updated. At a truncation the next action of the
+    stream belongs to the reset state, so ``a'`` is drawn afresh from the policy at ``s'``. A run
+    that has finished its budget keeps stepping (the batch is shared) but no longer learns and
+    is no longer logged.
+
+    Args:
+        experiment: env, policy, loss and optimizer from :func:`build_experiment`.
+        episodes: the episode budget of every run.
+        steps_per_batch: env steps per collector batch.
+        logger: a torchrl logger (or None) and ``log_interval`` in collector iterations.
+        progress: a tqdm bar over finished episodes.
+
+    Examples:
+        >>> # see srs_torchrl.train for the full wiring from a config
+    """
+
+    def __init__(self, experiment: Experiment, episodes: int, steps_per_batch: int = 1, logger=None,
+                 log_interval: int = 50, progress: bool = False):
+        if episodes < 1:
+            raise ValueError(f"episodes={episodes} must be >= 1")
+        if steps_per_batch < 1:
+            raise ValueError(f"steps_per_batch={steps_per_batch} must be >= 1")
+        self.x = experiment
+        self.episodes = episodes
+        self.k = steps_per_batch
+        self.logger = logger
+        self.log_interval = log_interval
+        self.progress = progress
+        self.n_envs = experiment.env.batch_size.numel()
+        self.episode_log = EpisodeLog(experiment.series_labels)
+        self.stats = TrainStats()
+
+    def _fresh_actions(self, next_obs: torch.Tensor) -> torch.Tensor:
+        with torch.no_grad():
+            td = TensorDict({"observation": next_obs}, batch_size=next_obs.shape[:1])
+            return self.x.policy(td)["action"]
+
+    def run(self) -> EpisodeLog:
+        x, k, n = self.x, self.k, self.n_envs
+        collector = Collector(x.env, x.policy, frames_per_batch=n * k, total_frames=-1)
+        episodes_done = torch.zeros(n, dtype=torch.long)
+        budget = self.episodes
+        pending = None  # the last transition of the previous batch, waiting for its a'
+        bar = None
+        if self.progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=n * budget, unit="ep", desc="episodes", smoothing=0.05, mininterval=2.0)
+        shaped = "env_reward" in x.env.reward_keys
+        window_steps: list[torch.Tensor] = []
+        t0 = t_log = time.perf_counter()
+        steps_at_log = 0
+        try:
+            for data in collector:
+                nxt = data.get("next")
+                done = nxt.get("done").reshape(n, k)
+                terminated = nxt.get("terminated").reshape(n, k)
+                # Episode index (0-based) each step belongs to; learn while it is within the budget.
+                ep_idx = episodes_done.unsqueeze(-1) + done.long().cumsum(-1) - done.long()
+                learn = ep_idx < budget
+                cur = {
+                    "observation": data.get("observation").reshape(n, k),
+                    "action": data.get("action").reshape(n, k),
+                    "next_observation": nxt.get("observation").reshape(n, k),
+                    "reward": nxt.get("reward").reshape(n, k),
+                    "terminated": terminated,
+                    "truncated": done & ~terminated,
+                    "learn": learn,
+                }
+                if pending is None:
+                    steps = {key: v[:, :-1] for key, v in cur.items()}
+                    next_action = cur["action"][:, 1:]
+                else:
+                    steps = {key: torch.cat([pending[key], v[:, :-1]], 1) for key, v in cur.items()}
+                    next_action = cur["action"]
+                pending = {key: v[:, -1:].clone() for key, v in cur.items()}
+                if steps["action"].shape[1] > 0:
+                    self._update(steps, next_action)
+                self._log_episodes(nxt, done, ep_idx, learn, shaped, window_steps, bar)
+                episodes_done += done.long().sum(-1)
+                self.stats.iterations += 1
+                self.stats.env_steps += n * k
+                if self.logger is not None and self.stats.iterations % self.log_interval == 0:
+                    now = time.perf_counter()
+                    self._log_scalars(window_steps, (self.stats.env_steps - steps_at_log) / max(now - t_log, 1e-9))
+                    window_steps.clear()
+                    t_log, steps_at_log = now, self.stats.env_steps
+                if bool((episodes_done >= budget).all()):
+                    break
+        finally:
+            collector.shutdown()
+            if bar is not None:
+                bar.close()
+        self.stats.wall_s = time.perf_counter() - t0
+        return self.episode_log
+
+    def _update(self, steps: dict, next_action: torch.Tensor) -> None:
+        truncated = steps["truncated"]
+        if bool(truncated.any()):
+            next_action = next_action.clone()
+            for t in torch.nonzero(truncated.any(0)).flatten().tolist():
+                fresh = self._fresh_actions(steps["next_observation"][:, t])  # the Q table needs every run
+                next_action[:, t] = torch.where(truncated[:, t], fresh, next_action[:, t])
+        shape = steps["action"].shape
+        td = TensorDict(
+            {
+                "observation": steps["observation"],
+                "action": steps["action"],
+                "learn_mask": steps["learn"],
+                "next": {
+                    "observation": steps["next_observation"],
+                    "action": next_action,
+                    "reward": steps["reward"],
+                    "terminated": steps["terminated"],
+                },
+            },
+            batch_size=shape,
+        )
+        out = self.x.loss(td)
+        self.x.optimizer.zero_grad(set_to_none=True)
+        out["loss_qvalue"].backward()
+        self.x.optimizer.step()
+        learned = steps["learn"]
+        self.stats.td_error_sum += float(out["td_error"][learned].sum())
+        self.stats.td_error_count += int(learned.sum())
+
+    def _log_episodes(self, nxt, done, ep_idx, learn, shaped, window_steps, bar) -> None:
+        ended = done & learn
+        if not bool(ended.any()):
+            return
+        n, k = done.shape
+        run = torch.arange(n).unsqueeze(-1).expand(n, k)[ended]
+        steps = nxt.get("step_count").reshape(n, k)[ended]
+        shaped_ret = nxt.get("episode_reward").reshape(n, k)[ended]
+        env_ret = nxt.get("episode_env_reward").reshape(n, k)[ended] if shaped else shaped_ret
+        subgoals = nxt.get("subgoal_count").reshape(n, k)[ended] if shaped else torch.zeros_like(steps)
+        terminated = nxt.get("terminated").reshape(n, k)[ended]
+        self.episode_log.add(run, ep_idx[ended] + 1, steps, terminated, env_ret, shaped_ret, subgoals)
+        window_steps.append(torch.stack([steps.double(), env_ret.double(), shaped_ret.double(), subgoals.double()]))
+        if bar is not None:
+            bar.update(int(ended.sum()))
+
+    def _log_scalars(self, window_steps: list, sps: float) -> None:
+        step = self.stats.env_steps
+        lg = self.logger
+        lg.log_scalar("charts/SPS", sps, step=step)
+        if self.stats.td_error_count:
+            lg.log_scalar("losses/td_error_abs_mean", self.stats.td_error_sum / self.stats.td_error_count, step=step)
+            self.stats.td_error_sum, self.stats.td_error_count = 0.0, 0
+        if not window_steps:
+            return
+        w = torch.cat(window_steps, 1)
+        lg.log_scalar("charts/episode_steps_mean", w[0].mean().item(), step=step)
+        for q in (0.1, 0.5, 0.9):
+            lg.log_scalar(f"charts/episode_steps_q{int(q * 100):02d}", w[0].quantile(q).item(), step=step)
+        lg.log_scalar("charts/episode_env_return_mean", w[1].mean().item(), step=step)
+        lg.log_scalar("charts/episode_shaped_return_mean", w[2].mean().item(), step=step)
+        lg.log_scalar("charts/subgoals_reached_mean", w[3].mean().item(), step=step)
+        lg.log_scalar("charts/episodes_logged", float(self.episode_log.num_rows), step=step)
