@@ -13,6 +13,7 @@ runs: 100          # independent runs per subgoal series (10 human series x 100 
 episodes: 1000     # episodes each run learns for
 seed: 0
 device: cpu
+threads: 1         # torch threads: the batched tabular ops are tiny, and extra threads only contend
 steps_per_batch: 1 # env steps per collector batch; 1 = exact online SARSA
 progress: true
 

@@ -87,6 +87,7 @@ class TrainConfig:
     episodes: int = 1000  # episodes each run learns for
     seed: int = 0
     device: str = "cpu"
+    threads: int = 1  # torch intra-op threads; small batched ops run fastest on one
     steps_per_batch: int = 1  # env steps per collector batch per env; 1 = exact online SARSA
     progress: bool = True  # show a progress bar
     output_dir: str = "${hydra:runtime.output_dir}"

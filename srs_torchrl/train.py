@@ -48,6 +48,9 @@ def run(cfg: DictConfig) -> dict:
     """Trains one job and writes its outputs into ``cfg.output_dir``; returns the summary."""
     out = Path(cfg.output_dir)
     out.mkdir(parents=True, exist_ok=True)
+    if cfg.threads < 1:
+        raise ValueError(f"threads={cfg.threads} must be >= 1")
+    torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)  # the policy's action sampling; the env has its own generator
     experiment = build_experiment(cfg)
     (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))

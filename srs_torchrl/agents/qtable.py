@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import torch
-from tensordict.nn import TensorDictModule, TensorDictSequential
+from tensordict.nn import InteractionType, TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.modules import ProbabilisticActor
 
@@ -72,4 +72,6 @@ def boltzmann_actor(qtable: QTable, temperature: float, action_spec=None) -> Pro
         distribution_class=torch.distributions.Categorical,
         spec=action_spec,
         return_log_prob=False,
+        # A softmax policy samples, also outside a collector (tensordict's default is the mode).
+        default_interaction_type=InteractionType.RANDOM,
     )

@@ -118,18 +118,27 @@ class PinballEnv(EnvBase):
             torch.full_like(oriented[..., 0], -1.0), torch.zeros_like(oriented[..., 0]), oriented[..., 0], oriented[..., 1]
         )
         polys = self.map.polygons
-        bbox = (
-            torch.tensor([[p[:, 0].min(), p[:, 0].max(), p[:, 1].min(), p[:, 1].max()] for p in polys], dtype=f64)
-            if polys
-            else torch.zeros(0, 4, dtype=f64)
+        bbox_min = torch.stack([p.amin(0) for p in polys]) if polys else torch.zeros(0, 2, dtype=f64)
+        bbox_max = torch.stack([p.amax(0) for p in polys]) if polys else torch.zeros(0, 2, dtype=f64)
+        # Per edge, packed so one gather fetches everything: start (2), vector (2), |vector|^2,
+        # 1 (to count hits), atan2 of the oriented edge, angle((-1, 0), oriented edge).
+        # Padding edges sit far away so that they never hit.
+        start = torch.where(mask.unsqueeze(-1), start, torch.full_like(start, 1e6))
+        edge_data = torch.cat(
+            (
+                start,
+                vector,
+                (vector[..., :1] * vector[..., :1] + vector[..., 1:] * vector[..., 1:]),
+                torch.ones_like(vector[..., :1]),
+                torch.atan2(oriented[..., :1], oriented[..., 1:]),
+                intercept_theta.unsqueeze(-1),
+            ),
+            -1,
         )
-        self.register_buffer("edge_start", start)  # [P, E, 2]
-        self.register_buffer("edge_vector", vector)  # [P, E, 2]
-        self.register_buffer("edge_dot", (vector * vector).sum(-1))  # [P, E]
-        self.register_buffer("edge_mask", mask)  # [P, E]
-        self.register_buffer("edge_theta", intercept_theta)  # [P, E]: angle((-1, 0), e)
-        self.register_buffer("edge_atan", torch.atan2(oriented[..., 0], oriented[..., 1]))  # [P, E]: oriented e
-        self.register_buffer("bbox", bbox.to(dev))  # [P, 4]: min_x, max_x, min_y, max_y
+        self.register_buffer("edge_data", edge_data[..., :5].contiguous())  # [P, E, 5]
+        self.register_buffer("edge_weights", edge_data[..., 5:].transpose(1, 2).contiguous())  # [P, 3, E]
+        self.register_buffer("bbox_min", bbox_min.to(dev))  # [P, 2]
+        self.register_buffer("bbox_max", bbox_max.to(dev))  # [P, 2]
         self.register_buffer("effects", torch.tensor(ACTION_EFFECTS, dtype=f64, device=dev))
         self.register_buffer("target", torch.tensor(self.map.target, dtype=f64, device=dev))
         self.register_buffer("starts", self.map.start.to(dtype=f64, device=dev))
@@ -214,6 +223,12 @@ class PinballEnv(EnvBase):
     def physics_step(self, state: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One env step of the original physics for a flat batch (no noise, no env state).
 
+        The (env, polygon) pairs that the ball can reach during the step (a bounding box
+        grown by the most it can move) are gathered once; every substep then tests all
+        their edges together and reduces the per-env outcome (no hit, one edge, a corner,
+        several obstacles) with ``index_add``, so a substep is a fixed, small number of
+        tensor operations whatever the batch size.
+
         Args:
             state: ``[N, 4]`` float64 states.
             action: ``[N]`` executed actions in 0-4.
@@ -223,82 +238,81 @@ class PinballEnv(EnvBase):
             reached: ``[N]`` bool, True where the ball reached the target (in some substep).
         """
         r = self.ball_radius
-        x, y = state[:, 0].clone(), state[:, 1].clone()
-        vx, vy = state[:, 2].clone(), state[:, 3].clone()
-        n = x.shape[0]
-        active = torch.ones(n, dtype=torch.bool, device=state.device)
-
-        # Edge data broadcast against [N, 1, 1].
-        sx, sy = self.edge_start[..., 0], self.edge_start[..., 1]
-        ex, ey = self.edge_vector[..., 0], self.edge_vector[..., 1]
-        min_x, max_x, min_y, max_y = self.bbox.unbind(-1)  # [P]
         rr = r * r
+        n = state.shape[0]
+        dev, f64 = state.device, torch.float64
+        pos = state[:, :2]
+        # The impulse (substep 0), clipped. From here on every velocity component stays in
+        # [-2, 2]: collisions clip or negate it.
+        vel = (state[:, 2:] + self.effects[action] / 5.0).clamp(-MAX_SPEED, MAX_SPEED)
+        active = torch.ones(n, 1, dtype=torch.bool, device=dev)
+        all_active = True  # until some env reaches the target (then masks are needed)
 
-        effect = self.effects[action]  # [N, 2]
+        # Candidate pairs for the whole step: 21 moves of at most 2 r / 20 per component.
+        grow = r + (N_SUBSTEPS + 1) * MAX_SPEED * r / 20.0 + 1e-9
+        far = ((pos - grow).unsqueeze(1) > self.bbox_max) | ((pos + grow).unsqueeze(1) < self.bbox_min)
+        cand_env, cand_poly = (~far.any(-1)).nonzero(as_tuple=True)
+        has_pairs = cand_env.numel() > 0
+        if has_pairs:
+            sx, sy, ex, ey, dot = self.edge_data[cand_poly].unbind(-1)  # [M, E]
+            weights = self.edge_weights[cand_poly]  # [M, 3, E]: 1, atan2(e), angle((-1, 0), e)
+            box_min, box_max = self.bbox_min[cand_poly], self.bbox_max[cand_poly]  # [M, 2]
+
         for i in range(N_SUBSTEPS):
-            if i == 0:
-                vx = (vx + effect[:, 0] / 5.0).clamp(-MAX_SPEED, MAX_SPEED)
-                vy = (vy + effect[:, 1] / 5.0).clamp(-MAX_SPEED, MAX_SPEED)
-            x = torch.where(active, x + vx * r / 20.0, x)
-            y = torch.where(active, y + vy * r / 20.0, y)
+            moved = pos + vel * r / 20.0
+            pos = moved if all_active else torch.where(active, moved, pos)
+            if has_pairs:
+                pv = torch.cat((pos, vel), -1).index_select(0, cand_env)  # [M, 4]
+                p = pv[:, :2]
+                px, py, vx, vy = pv.unsqueeze(-1).unbind(1)  # [M, 1]
+                # The original's bounding-box early-out, per substep (and only active envs).
+                near = ~(((p - r) > box_max) | ((p + r) < box_min)).any(-1, keepdim=True)
+                if not all_active:
+                    near = near & active[cand_env]
+                # Closest point of each edge: projection clamped to the segment.
+                dx, dy = px - sx, py - sy
+                proj = ((dx * ex + dy * ey) / dot).clamp(0.0, 1.0)
+                tx, ty = sx + ex * proj - px, sy + ey * proj - py  # ball -> closest point
+                dist2 = tx * tx + ty * ty
+                # Moving towards the edge: angle(closest - pos, v), folded to [0, pi], <= pi / 1.99.
+                ang = torch.atan2(tx, ty) - torch.atan2(vx, vy)
+                ang = torch.where(ang < 0, ang + TWO_PI, ang)
+                ang = torch.minimum(ang, TWO_PI - ang)
+                hit = (dist2 <= rr) & (ang <= MOVING_AWAY) & near  # [M, E]
+                # Per pair: edges hit, and the angles of the hit edge (exact when one edge is hit:
+                # a sum with a single non-zero term).
+                per_pair = (hit.unsqueeze(1) * weights).sum(-1)  # [M, 3]
+                per_pair = torch.cat(((per_pair[:, :1] > 0).to(f64), per_pair), -1)
+                per_env = torch.zeros(n, 4, dtype=f64, device=dev).index_add_(0, cand_env, per_pair)
+                n_obstacles, n_edges = per_env[:, :1], per_env[:, 1:2]
+                single = n_obstacles == 1
+                # One edge hit: the original's reflection through angles, then clipped.
+                theta = torch.atan2(vel[:, :1], vel[:, 1:]) - per_env[:, 2:3]
+                theta = torch.where(theta < 0, theta + TWO_PI, theta) - math.pi
+                theta = torch.where(theta < 0, theta + TWO_PI, theta) + per_env[:, 3:4]
+                theta = torch.where(theta > TWO_PI, theta - TWO_PI, theta)
+                speed = torch.sqrt(vel[:, :1] * vel[:, :1] + vel[:, 1:] * vel[:, 1:])
+                reflected = (speed * torch.cat((torch.cos(theta), torch.sin(theta)), -1)).clamp(-MAX_SPEED, MAX_SPEED)
+                # A corner (two edges of the one hit polygon): -v, clipped (a no-op in [-2, 2]);
+                # several obstacles: -v, not clipped.
+                vel = torch.where(single & (n_edges == 1), reflected, torch.where(n_obstacles > 0, -vel, vel))
+                if i == N_SUBSTEPS - 1:
+                    # One obstacle hit on the last substep: move once more.
+                    pos = torch.where(single, pos + vel * r / 20.0, pos)
 
-            # Bounding-box early-out per polygon: [N, P].
-            xc, yc = x[:, None], y[:, None]
-            near = ~((xc - r > max_x) | (xc + r < min_x) | (yc - r > max_y) | (yc + r < min_y))
-            # Closest point of every edge: [N, P, E].
-            x3, y3 = x[:, None, None], y[:, None, None]
-            dx, dy = x3 - sx, y3 - sy
-            proj = (dx * ex + dy * ey) / self.edge_dot
-            proj = torch.where(proj > 1.0, 1.0, torch.where(proj < 0.0, 0.0, proj))
-            cx, cy = sx + ex * proj, sy + ey * proj
-            bx, by = x3 - cx, y3 - cy  # obstacle -> ball
-            close = (bx * bx + by * by) <= rr
-            # Moving towards the edge: angle(closest - pos, v), folded, <= pi / 1.99.
-            vx3, vy3 = vx[:, None, None], vy[:, None, None]
-            ang = _angle(cx - x3, cy - y3, vx3, vy3)
-            ang = torch.where(ang > math.pi, TWO_PI - ang, ang)
-            hit = close & ~(ang > MOVING_AWAY) & self.edge_mask & near[..., None]  # [N, P, E]
+            # Target (strict <): the substeps end here for that env.
+            to_target = pos - self.target
+            dist = torch.sqrt(to_target[:, :1] * to_target[:, :1] + to_target[:, 1:] * to_target[:, 1:])
+            reached = dist < self.target_radius
+            if reached.any():
+                active = active & ~reached
+                all_active = False
 
-            n_edges = hit.sum(-1)  # [N, P]
-            n_obstacles = (n_edges > 0).sum(-1)  # [N]
-            single = active & (n_obstacles == 1)
-            multi = active & (n_obstacles > 1)
-            corner = single & (n_edges.sum(-1) > 1)  # two edges of the one hit polygon
-            edge = single & ~corner
-            # The one hit edge (exact: a sum with a single non-zero term).
-            hf = hit.to(torch.float64)
-            h_theta = (hf * self.edge_theta).sum((-1, -2))
-            h_atan = (hf * self.edge_atan).sum((-1, -2))
-            theta = torch.atan2(vx, vy) - h_atan
-            theta = torch.where(theta < 0, theta + TWO_PI, theta) - math.pi
-            theta = torch.where(theta < 0, theta + TWO_PI, theta)
-            theta = theta + h_theta
-            theta = torch.where(theta > TWO_PI, theta - TWO_PI, theta)
-            speed = torch.sqrt(vx * vx + vy * vy)
-            refl_x, refl_y = speed * torch.cos(theta), speed * torch.sin(theta)
-            new_vx = torch.where(edge, refl_x, -vx)
-            new_vy = torch.where(edge, refl_y, -vy)
-            new_vx = torch.where(single, new_vx.clamp(-MAX_SPEED, MAX_SPEED), new_vx)
-            new_vy = torch.where(single, new_vy.clamp(-MAX_SPEED, MAX_SPEED), new_vy)
-            bounced = single | multi
-            vx = torch.where(bounced, new_vx, vx)
-            vy = torch.where(bounced, new_vy, vy)
-            if i == N_SUBSTEPS - 1:
-                x = torch.where(single, x + vx * r / 20.0, x)
-                y = torch.where(single, y + vy * r / 20.0, y)
-
-            tx, ty = x - self.target[0], y - self.target[1]
-            reached_now = active & (torch.sqrt(tx * tx + ty * ty) < self.target_radius)
-            active = active & ~reached_now
-
-        reached = ~active
         # Drag once per env step, skipped on an early target end.
-        vx = torch.where(active, vx * DRAG, vx)
-        vy = torch.where(active, vy * DRAG, vy)
+        vel = vel * DRAG if all_active else torch.where(active, vel * DRAG, vel)
         # Bounds check (teleport, velocity kept), also after an early end.
-        x = torch.where(x > 1.0, 0.95, torch.where(x < 0.0, 0.05, x))
-        y = torch.where(y > 1.0, 0.95, torch.where(y < 0.0, 0.05, y))
-        return torch.stack((x, y, vx, vy), -1), reached
+        pos = torch.where(pos > 1.0, 0.95, torch.where(pos < 0.0, 0.05, pos))
+        return torch.cat((pos, vel), -1), ~active.squeeze(-1)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").reshape(self.batch_size).long()

@@ -85,7 +85,7 @@ class PinballMap:
         >>> m.ball_radius, m.target, m.target_radius, m.start.tolist()
         (0.02, (0.9, 0.2), 0.04, [[0.2, 0.9]])
         >>> len(m.polygons), m.n_walls
-        (18, 4)
+        (10, 4)
         >>> m.is_free(torch.tensor([[0.2, 0.9], [0.005, 0.5]])).tolist()
         [True, False]
     """

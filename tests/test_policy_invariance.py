@@ -1,0 +1,56 @@
+"""Policy invariance on four-rooms as an MDP over (cell, subgoal count), by value iteration."""
+from __future__ import annotations
+
+import pytest
+import torch
+
+from srs_torchrl.envs import FourRoomsEnv
+from srs_torchrl.shaping import SubgoalSeries
+from srs_torchrl.shaping.invariance import product_mdp, value_iteration
+from srs_torchrl.shaping.sources import paper_subgoal_file, read_subgoal_csv
+
+GAMMA = 0.99
+
+
+@pytest.fixture(scope="module")
+def fourrooms():
+    env = FourRoomsEnv(batch_size=[1])
+    P = env.transition_matrix()
+    terminal = torch.zeros(env.n_states, dtype=torch.bool)
+    terminal[env.goal] = True
+    return P, terminal.double(), terminal
+
+
+def greedy(Q, terminal):
+    keep = ~terminal
+    return Q[keep].argmax(-1), Q[keep]
+
+
+@pytest.mark.parametrize("row", [0, 3, 7])
+@pytest.mark.parametrize("potential,eta", [("counter", 0.01), ("counter", 10.0), ("naive", 1.0)])
+def test_shaping_leaves_the_greedy_policy_unchanged(fourrooms, row, potential, eta):
+    P, reward, terminal = fourrooms
+    human, _ = read_subgoal_csv(paper_subgoal_file("fourrooms", "human"), ["state"])
+    series = SubgoalSeries(human.centres[row : row + 1], human.successors[row : row + 1], human.labels[row : row + 1])
+    plain = product_mdp(P, reward, terminal, series, eta=0.0, gamma=GAMMA)
+    shaped = product_mdp(P, reward, terminal, series, eta=eta, gamma=GAMMA, potential=potential)
+    Q0, Q1 = value_iteration(plain, GAMMA), value_iteration(shaped, GAMMA)
+    # Wiewiora / Ng: Q_shaped(x, a) = Q(x, a) - Phi(x), hence the same argmax.
+    assert torch.allclose(Q1, Q0 - shaped.potential.unsqueeze(-1), atol=1e-8)
+    a0, q0 = greedy(Q0, plain.terminal)
+    a1, _ = greedy(Q1, shaped.terminal)
+    top2 = q0.topk(2, -1).values
+    clear = (top2[:, 0] - top2[:, 1]) > 1e-9  # ignore exact ties
+    assert torch.equal(a0[clear], a1[clear])
+
+
+def test_never_zeroed_terminal_potential_breaks_invariance_for_large_eta(fourrooms):
+    # With Phi(goal) != 0 the shaping pays gamma*Phi at the goal: a counterexample, so the
+    # check above is not vacuous.
+    P, reward, terminal = fourrooms
+    series = SubgoalSeries.ordered([[51, 88]])  # the lower-left route's hallways
+    plain = product_mdp(P, reward, terminal, series, eta=0.0, gamma=GAMMA)
+    authors = product_mdp(P, reward, terminal, series, eta=100.0, gamma=GAMMA, terminal_potential="authors")
+    a0, _ = greedy(value_iteration(plain, GAMMA), plain.terminal)
+    a1, _ = greedy(value_iteration(authors, GAMMA), authors.terminal)
+    assert not torch.equal(a0, a1)
