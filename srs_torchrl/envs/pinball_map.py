@@ -103,7 +103,11 @@ class PinballMap:
         """One of the shipped maps: ``simple``, ``hard``, ``medium``, ``box`` or ``empty``."""
         if name not in STANDARD_MAPS:
             raise ValueError(f"unknown standard pinball map {name!r}: expected one of {STANDARD_MAPS}")
-        resource = importlib.resources.files("srs_torchrl.data") / "pinball" / "maps" / f"{name}.cfg"
+        try:
+            data = importlib.resources.files("srs_torchrl.data")
+        except (ModuleNotFoundError, TypeError):  # the data folder is not importable
+            data = importlib.resources.files("srs_torchrl") / "data"
+        resource = data / "pinball" / "maps" / f"{name}.cfg"
         return cls.from_text(resource.read_text(), source=f"{name}.cfg")
 
     @classmethod

@@ -153,7 +153,7 @@ class OnlineTrainer:
         )
         out = self.x.loss(td)
         self.x.optimizer.zero_grad(set_to_none=True)
-        out["loss_qvalue"].backward()
+        sum(v for key, v in out.items() if key.startswith("loss_")).backward()
         self.x.optimizer.step()
         learned = steps["learn"]
         self.stats.td_error_sum += float(out["td_error"][learned].sum())
