@@ -6,7 +6,31 @@ from tensordict.nn import InteractionType, TensorDictModule, TensorDictSequentia
 from torch import nn
 from torchrl.modules import ProbabilisticActor
 
-__all__ = ["QTable", "BoltzmannLogits", "boltzmann_actor"]
+__all__ = ["QTable", "BoltzmannLogits", "GumbelCategorical", "boltzmann_actor"]
+
+
+class GumbelCategorical(torch.distributions.Categorical):
+    """``Categorical(logits)`` that samples by the Gumbel-max trick.
+
+    The same distribution (``argmax(logits + Gumbel noise)`` is an exact sample of
+    ``softmax(logits)``), but a handful of element-wise ops instead of ``softmax`` and
+    ``multinomial``: the policy call is a large share of each env step when every run's
+    action row has only 4 entries. Argument validation is off for the same reason.
+
+    Examples:
+        >>> _ = torch.manual_seed(0)
+        >>> GumbelCategorical(logits=torch.tensor([[0.0, 50.0]])).sample()
+        tensor([1])
+    """
+
+    def __init__(self, logits=None, probs=None, validate_args=None):
+        super().__init__(probs=probs, logits=logits, validate_args=False)
+
+    def sample(self, sample_shape=torch.Size()):
+        shape = torch.Size(sample_shape) + self.logits.shape
+        u = torch.rand(shape, dtype=self.logits.dtype, device=self.logits.device)
+        gumbel = -torch.log(-torch.log(u.clamp_(min=torch.finfo(u.dtype).tiny)))
+        return (self.logits.expand(shape) + gumbel).argmax(-1)
 
 
 class QTable(nn.Module):
@@ -69,7 +93,7 @@ def boltzmann_actor(qtable: QTable, temperature: float, action_spec=None) -> Pro
         module,
         in_keys=["logits"],
         out_keys=["action"],
-        distribution_class=torch.distributions.Categorical,
+        distribution_class=GumbelCategorical,
         spec=action_spec,
         return_log_prob=False,
         # A softmax policy samples, also outside a collector (tensordict's default is the mode).
