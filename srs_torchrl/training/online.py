@@ -85,6 +85,10 @@ class OnlineTrainer:
         window_steps: list[torch.Tensor] = []
         t0 = t_log = time.perf_counter()
         steps_at_log = 0
+
+        def per_env_step(t: torch.Tensor, batch_dims: int) -> torch.Tensor:
+            return t.reshape(n, k, *t.shape[batch_dims:])  # keeps an observation's own dims (pinball: 4)
+
         try:
             for data in collector:
                 nxt = data.get("next")
@@ -94,9 +98,9 @@ class OnlineTrainer:
                 ep_idx = episodes_done.unsqueeze(-1) + done.long().cumsum(-1) - done.long()
                 learn = ep_idx < budget
                 cur = {
-                    "observation": data.get("observation").reshape(n, k),
+                    "observation": per_env_step(data.get("observation"), data.batch_dims),
                     "action": data.get("action").reshape(n, k),
-                    "next_observation": nxt.get("observation").reshape(n, k),
+                    "next_observation": per_env_step(nxt.get("observation"), data.batch_dims),
                     "reward": nxt.get("reward").reshape(n, k),
                     "terminated": terminated,
                     "truncated": done & ~terminated,
@@ -121,6 +125,10 @@ class OnlineTrainer:
                     window_steps.clear()
                     t_log, steps_at_log = now, self.stats.env_steps
                 if bool((episodes_done >= budget).all()):
+                    # The last transitions end episodes (terminated or truncated): a' is not
+                    # needed or is drawn afresh, so they are learned from now, not dropped.
+                    if bool(pending["learn"].any()):
+                        self._update(pending, pending["action"])
                     break
         finally:
             collector.shutdown()
