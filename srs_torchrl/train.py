@@ -34,6 +34,46 @@ def git_commit() -> str:
         return "unknown"
 
 
+def write_series_csv(experiment, path: Path, domain: str) -> None:
+    """The subgoal series the job used, one row per subgoal, in the input CSV schema."""
+    from srs_torchrl.shaping.sources import STATE_COLUMNS
+
+    series = experiment.series
+    columns = list(STATE_COLUMNS.get(domain, [f"x{i}" for i in range(series.state_dim)]))
+    if len(columns) != series.state_dim:
+        columns = [f"x{i}" for i in range(series.state_dim)]
+    seen = set()
+    with path.open("w") as f:
+        f.write(",".join(["series", "order", *columns]) + "\n")
+        for n in range(series.num_series):
+            label = int(series.labels[n])
+            if label in seen:
+                continue
+            seen.add(label)
+            for k in range(int(series.lengths[n])):
+                values = [f"{v:.10g}" for v in series.centres[n, k].tolist()]
+                f.write(",".join([str(label), str(k + 1), *values]) + "\n")
+
+
+def flat_hparams(cfg: DictConfig) -> dict:
+    """The resolved config as flat ``a.b.c -> scalar`` pairs for TensorBoard's hparams tab."""
+    out = {}
+
+    def walk(node, prefix):
+        for key, value in node.items():
+            name = f"{prefix}{key}"
+            if isinstance(value, dict):
+                walk(value, name + ".")
+            elif isinstance(value, (int, float, str, bool)):
+                out[name] = value
+            else:
+                out[name] = str(value)
+
+    walk(OmegaConf.to_container(cfg, resolve=True), "")
+    out.pop("output_dir", None)
+    return out
+
+
 def make_logger(cfg: DictConfig, out: Path):
     if cfg.logger.name == "none":
         return None
@@ -54,6 +94,8 @@ def run(cfg: DictConfig) -> dict:
     torch.manual_seed(cfg.seed)  # the policy's action sampling; the env has its own generator
     experiment = build_experiment(cfg)
     (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    if experiment.series is not None:
+        write_series_csv(experiment, out / "subgoals.csv", cfg.env.name)
     meta = {"seed": cfg.seed, "git_commit": git_commit(), "n_envs": experiment.env.batch_size.numel(),
             "torch": torch.__version__}
     logger = make_logger(cfg, out)
@@ -77,6 +119,10 @@ def run(cfg: DictConfig) -> dict:
         for e in range(steps.shape[1]):
             logger.log_scalar("curves/episode_steps_mean", curve[e].item(), step=e + 1)
             logger.log_scalar("curves/episode_steps_sem", sem[e].item(), step=e + 1)
+        metrics = {"hparam/asymptotic_steps": summary["asymptotic_steps"]["mean"] or float("nan")}
+        for thr, v in summary["time_to_threshold"].items():
+            metrics[f"hparam/time_to_threshold_{thr}"] = float("nan") if v["mean"] is None else v["mean"]
+        logger.experiment.add_hparams(flat_hparams(cfg), metrics, run_name=".")
         logger.experiment.flush()
     ttt = ", ".join(f"{k}: {v['mean'] if v['mean'] is None else round(v['mean'], 2)} "
                     f"({v['never_reached']} never)" for k, v in summary["time_to_threshold"].items())

@@ -1,0 +1,412 @@
+"""``python -m srs_torchrl.report DIR [DIR ...] [--out OUT]``: the paper's tables for your runs.
+
+Reads every job directory under the given directories (a job directory holds ``config.yaml``,
+``episodes.csv`` and ``summary.json``, as ``srs_torchrl.train`` writes them), pools the runs of
+jobs with the same domain, method and eta, and writes into ``OUT`` (default: ``report/`` in the
+first directory):
+
+* ``report.md``: time to threshold and asymptotic performance, mean (S.D.), in the paper's
+  layout beside the paper's own numbers; runs that never reached a threshold counted; one-way
+  ANOVA and pairwise Student's t-tests (Holm-Bonferroni adjusted, as the paper's four-rooms
+  analysis; raw p as its pinball analysis) and pairwise log-rank tests with never-reaching runs
+  censored;
+* ``time_to_threshold.csv``, ``asymptotic.csv``, ``tests.csv``: the same numbers as tables;
+* ``learning_curves.png``, ``kaplan_meier.png``, ``eta_grid.png`` (when etas differ),
+  ``subgoals_fourrooms.png`` (the cells of the subgoal series used).
+
+Every number is computed from the jobs' ``episodes.csv`` files; ``summary.json`` only marks a
+directory as a finished job.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from srs_torchrl.metrics.statistics import kaplan_meier, logrank_tests, one_way_anova, pairwise_t_tests
+
+__all__ = ["Job", "find_jobs", "build_report", "main", "PAPER_METHOD_NAMES"]
+
+#: How the paper names our shaping choices, per domain (``none`` is the base learner).
+PAPER_METHOD_NAMES = {
+    "fourrooms": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "SARSA", "nrs": "NRS"},
+    "pinball": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "AC", "nrs": "NRS"},
+    "pickplace": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "DDPG", "nrs": "NRS"},
+}
+METHOD_ORDER = ["hsrs", "rsrs", "none", "nrs"]
+#: The eta of the paper's tables per domain: the paper's numbers are shown beside ours only
+#: for jobs run with it (and for the base learner).
+PAPER_ETA = {"fourrooms": {"hsrs": 0.01, "rsrs": 0.01, "nrs": 0.01},
+             "pinball": {"hsrs": 100.0, "rsrs": 100.0, "nrs": 100.0},
+             "pickplace": {"hsrs": 1.0, "rsrs": 1.0, "nrs": 1.0}}
+
+
+@dataclass
+class Job:
+    path: Path
+    env: str
+    method: str
+    eta: float
+    cfg: dict
+    steps: np.ndarray  # [runs, episodes]
+    reached_goal: np.ndarray  # [runs, episodes] bool
+    series: np.ndarray  # [runs]
+
+
+def _read_episodes(path: Path, episodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    run = np.array([int(r["run"]) for r in rows])
+    ep = np.array([int(r["episode"]) for r in rows]) - 1
+    n = run.max() + 1 if rows else 0
+    steps = np.full((n, episodes), np.nan)
+    goal = np.zeros((n, episodes), dtype=bool)
+    series = np.full(n, -1)
+    steps[run, ep] = [float(r["steps"]) for r in rows]
+    goal[run, ep] = [r.get("terminated", "1") == "1" for r in rows]
+    series[run] = [int(r["series"]) for r in rows]
+    return steps, goal, series
+
+
+def find_jobs(paths: list[str | Path]) -> list[Job]:
+    """Every finished job directory under ``paths``."""
+    jobs = []
+    for root in paths:
+        root = Path(root)
+        if not root.exists():
+            raise ValueError(f"{root}: no such directory")
+        for summary in sorted(root.rglob("summary.json")):
+            d = summary.parent
+            if not (d / "episodes.csv").is_file() or not (d / "config.yaml").is_file():
+                continue
+            cfg = yaml.safe_load((d / "config.yaml").read_text())
+            steps, goal, series = _read_episodes(d / "episodes.csv", int(cfg["episodes"]))
+            if np.isnan(steps).any():
+                raise ValueError(f"{d}: episodes.csv is incomplete (a run lacks some episodes)")
+            sh = cfg["shaping"]
+            jobs.append(Job(d, cfg["env"]["name"], sh["name"], float(sh.get("eta", 0.0)), cfg, steps, goal, series))
+    if not jobs:
+        raise ValueError(f"no finished job (config.yaml + episodes.csv + summary.json) under {list(map(str, paths))}")
+    return jobs
+
+
+def time_to_threshold(steps: np.ndarray, goal: np.ndarray, thresholds, window: int) -> np.ndarray:
+    """``[runs, len(thresholds)]`` first episode (1-based) with smoothed steps <= threshold."""
+    import torch
+
+    from srs_torchrl.metrics.performance import time_to_threshold as ttt
+
+    return ttt(torch.from_numpy(steps), thresholds, window, torch.from_numpy(goal)).numpy()
+
+
+def _paper_numbers() -> dict:
+    path = resources.files("srs_torchrl") / "data" / "paper" / "results.csv"
+    table = {}
+    with path.open() as f:
+        for r in csv.DictReader(f):
+            table[(r["domain"], r["metric"], r["threshold"], r["method"])] = (float(r["mean"]), float(r["sd"]))
+    return table
+
+
+def _fmt(mean, sd, digits=2) -> str:
+    if mean is None or (isinstance(mean, float) and math.isnan(mean)):
+        return "-"
+    s = f"{mean:.{digits}f}"
+    if sd is not None and not math.isnan(sd):
+        s += f" ({sd:.{digits}f})"
+    return s
+
+
+def _mean_sd(x: np.ndarray) -> tuple[float, float]:
+    x = x[np.isfinite(x)]
+    if not x.size:
+        return math.nan, math.nan
+    return float(x.mean()), float(x.std(ddof=1)) if x.size > 1 else math.nan
+
+
+def _conditions(jobs: list[Job]) -> dict[tuple[str, str], list[Job]]:
+    """Jobs pooled by (env, condition label); the label adds eta where one method has several."""
+    etas: dict[tuple[str, str], set] = {}
+    for j in jobs:
+        etas.setdefault((j.env, j.method), set()).add(j.eta)
+    out: dict[tuple[str, str], list[Job]] = {}
+    for j in jobs:
+        label = PAPER_METHOD_NAMES.get(j.env, {}).get(j.method, j.method)
+        if len(etas[(j.env, j.method)]) > 1:
+            label += f" eta={j.eta:g}"
+        out.setdefault((j.env, label), []).append(j)
+
+    def key(item):
+        (env, label), js = item
+        m = js[0].method
+        return env, METHOD_ORDER.index(m) if m in METHOD_ORDER else 99, js[0].eta
+
+    return dict(sorted(out.items(), key=key))
+
+
+def build_report(jobs: list[Job]) -> dict:
+    """All tables and tests, as plain Python structures (see ``write_report``)."""
+    paper = _paper_numbers()
+    report = {"domains": {}}
+    conds = _conditions(jobs)
+    for env in sorted({j.env for j in jobs}):
+        groups = {label: js for (e, label), js in conds.items() if e == env}
+        m = groups[next(iter(groups))][0].cfg["env"]["metrics"]
+        thresholds, window = list(m["thresholds"]), int(m["smoothing"])
+        asym_window = int(m["asymptotic_window"])
+        dom = {"thresholds": thresholds, "smoothing": window, "methods": {}, "tests": []}
+        ttt_by, asym_by = {}, {}
+        for label, js in groups.items():
+            steps = np.concatenate([j.steps for j in js])
+            goal = np.concatenate([j.reached_goal for j in js])
+            horizon = steps.shape[1]
+            w = min(asym_window, horizon)
+            ttt = time_to_threshold(steps, goal, thresholds, window)
+            asym = steps[:, -w:].mean(1)
+            ttt_by[label], asym_by[label] = ttt, asym
+            method = js[0].method
+            paper_name = PAPER_METHOD_NAMES.get(env, {}).get(method)
+            if method != "none" and not math.isclose(js[0].eta, PAPER_ETA.get(env, {}).get(method, math.nan)):
+                paper_name = None  # not the paper's setting: no paper number to compare with
+            dom["methods"][label] = {
+                "method": method, "eta": js[0].eta, "jobs": [str(j.path) for j in js], "runs": steps.shape[0],
+                "episodes": horizon, "asymptotic_window": f"episodes {horizon - w + 1}-{horizon}",
+                "curve_mean": steps.mean(0), "curve_sem": steps.std(0, ddof=1) / math.sqrt(steps.shape[0])
+                if steps.shape[0] > 1 else np.zeros(horizon),
+                "ttt": {
+                    f"{thr:g}": {
+                        "mean_sd": _mean_sd(ttt[:, i]), "never": int(np.isnan(ttt[:, i]).sum()),
+                        "paper": paper.get((env, "time_to_threshold_episodes", f"{thr:g}", paper_name)),
+                    }
+                    for i, thr in enumerate(thresholds)
+                },
+                "asymptotic": {"mean_sd": _mean_sd(asym),
+                               "paper": paper.get((env, "asymptotic_steps", "", paper_name))},
+                "ttt_raw": ttt,
+            }
+        for i, thr in enumerate(thresholds):
+            g = {label: ttt_by[label][:, i] for label in groups}
+            horizon = max(v["episodes"] for v in dom["methods"].values())
+            dom["tests"].append({
+                "threshold": thr,
+                "anova": one_way_anova(g),
+                "t_tests": pairwise_t_tests(g, correction="holm"),
+                "logrank": logrank_tests(g, horizon),
+            })
+        dom["asymptotic_tests"] = {"anova": one_way_anova(asym_by), "t_tests": pairwise_t_tests(asym_by, "holm")}
+        report["domains"][env] = dom
+    return report
+
+
+def _p(x) -> str:
+    return "-" if x is None else (f"{x:.3g}" if x >= 1e-4 else f"{x:.1e}")
+
+
+def render_markdown(report: dict) -> str:
+    lines = ["# Report", ""]
+    for env, dom in report["domains"].items():
+        methods = dom["methods"]
+        labels = list(methods)
+        lines += [f"## {env}", "", "Runs pooled per method: " + ", ".join(
+            f"{lab} {m['runs']} runs x {m['episodes']} episodes (eta {m['eta']:g})" for lab, m in methods.items()), ""]
+        sm = f" after a {dom['smoothing']}-episode moving average" if dom["smoothing"] > 1 else ""
+        lines += [f"### Time to threshold (episodes{sm}), mean (S.D.); ours | paper; [never reached]", ""]
+        lines.append("| Thres. | " + " | ".join(f"{lab} | paper" for lab in labels) + " |")
+        lines.append("|---" * (1 + 2 * len(labels)) + "|")
+        for thr in dom["thresholds"]:
+            cells = []
+            for lab in labels:
+                t = methods[lab]["ttt"][f"{thr:g}"]
+                ours = _fmt(*t["mean_sd"]) + (f" [{t['never']}]" if t["never"] else "")
+                cells += [ours, _fmt(*t["paper"]) if t["paper"] else "-"]
+            lines.append(f"| {thr:g} | " + " | ".join(cells) + " |")
+        lines += ["", "### Asymptotic performance (steps), mean (S.D.)", ""]
+        lines.append("| | " + " | ".join(f"{lab} | paper" for lab in labels) + " |")
+        lines.append("|---" * (1 + 2 * len(labels)) + "|")
+        cells = []
+        for lab in labels:
+            a = methods[lab]["asymptotic"]
+            cells += [_fmt(*a["mean_sd"]), _fmt(*a["paper"]) if a["paper"] else "-"]
+        windows = sorted({m["asymptotic_window"] for m in methods.values()})
+        lines.append("| mean steps | " + " | ".join(cells) + " |")
+        lines += ["", f"Window: {', '.join(windows)}.", "", "### Tests on time to threshold", "",
+                  "One-way ANOVA across methods on the runs that reached the threshold; pairwise Student's "
+                  "t-tests with raw and Holm-Bonferroni adjusted p; pairwise log-rank tests with never-reaching "
+                  "runs right-censored at the last episode.", ""]
+        lines.append("| Thres. | ANOVA F | ANOVA p | pair | t | p | p (Holm) | log-rank p |")
+        lines.append("|---|---|---|---|---|---|---|---|")
+        for t in dom["tests"]:
+            an = t["anova"]
+            for k, (tt, lr) in enumerate(zip(t["t_tests"], t["logrank"])):
+                head = [f"{t['threshold']:g}", "-" if an["F"] is None else f"{an['F']:.3g}", _p(an["p"])] if k == 0 \
+                    else ["", "", ""]
+                lines.append("| " + " | ".join(head + [f"{tt['a']} vs {tt['b']}",
+                                                         "-" if tt["t"] is None else f"{tt['t']:.3g}", _p(tt["p"]),
+                                                         _p(tt.get("p_adjusted")), _p(lr["p"])]) + " |")
+        an = dom["asymptotic_tests"]["anova"]
+        f_stat = "-" if an["F"] is None else f"{an['F']:.3g}"
+        lines += ["", f"Asymptotic performance: ANOVA F = {f_stat}, p = {_p(an['p'])}.", ""]
+    return "\n".join(lines)
+
+
+def write_tables(report: dict, out: Path) -> None:
+    with (out / "time_to_threshold.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["domain", "method", "eta", "threshold", "mean", "sd", "never_reached", "runs", "paper_mean",
+                    "paper_sd"])
+        for env, dom in report["domains"].items():
+            for lab, m in dom["methods"].items():
+                for thr, t in m["ttt"].items():
+                    p = t["paper"] or (None, None)
+                    w.writerow([env, lab, m["eta"], thr, *t["mean_sd"], t["never"], m["runs"], *p])
+    with (out / "asymptotic.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["domain", "method", "eta", "window", "mean", "sd", "runs", "paper_mean", "paper_sd"])
+        for env, dom in report["domains"].items():
+            for lab, m in dom["methods"].items():
+                p = m["asymptotic"]["paper"] or (None, None)
+                w.writerow([env, lab, m["eta"], m["asymptotic_window"], *m["asymptotic"]["mean_sd"], m["runs"], *p])
+    with (out / "tests.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["domain", "threshold", "a", "b", "t", "p", "p_holm", "logrank_p", "anova_F", "anova_p"])
+        for env, dom in report["domains"].items():
+            for t in dom["tests"]:
+                for tt, lr in zip(t["t_tests"], t["logrank"]):
+                    w.writerow([env, t["threshold"], tt["a"], tt["b"], tt["t"], tt["p"], tt.get("p_adjusted"),
+                                lr["p"], t["anova"]["F"], t["anova"]["p"]])
+
+
+def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    for env, dom in report["domains"].items():
+        fig, ax = plt.subplots(figsize=(7, 4))
+        for lab, m in dom["methods"].items():
+            x = np.arange(1, m["episodes"] + 1)
+            ax.plot(x, m["curve_mean"], label=lab, lw=1)
+            ax.fill_between(x, m["curve_mean"] - m["curve_sem"], m["curve_mean"] + m["curve_sem"], alpha=0.25)
+        ax.set(xlabel="episode", ylabel="steps (mean ± s.e. over runs)", title=f"{env}: learning curves", yscale="log")
+        ax.legend()
+        fig.tight_layout()
+        written.append(out / f"learning_curves_{env}.png")
+        fig.savefig(written[-1], dpi=120)
+        plt.close(fig)
+
+        fig, axes = plt.subplots(1, len(dom["thresholds"]), figsize=(3.2 * len(dom["thresholds"]), 3), sharey=True)
+        for i, (axk, thr) in enumerate(zip(np.atleast_1d(axes), dom["thresholds"])):
+            for lab, m in dom["methods"].items():
+                t, s = kaplan_meier(m["ttt_raw"][:, i], horizon=m["episodes"])
+                axk.step(np.concatenate([[0], t]), np.concatenate([[1.0], s]), where="post", label=lab)
+            axk.set(title=f"<= {thr:g} steps", xlabel="episode", xscale="symlog")
+        np.atleast_1d(axes)[0].set_ylabel("P(not yet reached)")
+        np.atleast_1d(axes)[-1].legend(fontsize=7)
+        fig.tight_layout()
+        written.append(out / f"kaplan_meier_{env}.png")
+        fig.savefig(written[-1], dpi=120)
+        plt.close(fig)
+
+        by_method: dict[str, list] = {}
+        for lab, m in dom["methods"].items():
+            by_method.setdefault(m["method"], []).append(m)
+        if any(len({m["eta"] for m in ms}) > 1 for ms in by_method.values()):
+            fig, axes = plt.subplots(1, len(dom["thresholds"]), figsize=(3.2 * len(dom["thresholds"]), 3))
+            for i, (axk, thr) in enumerate(zip(np.atleast_1d(axes), dom["thresholds"])):
+                for method, ms in by_method.items():
+                    ms = sorted(ms, key=lambda m: m["eta"])
+                    means = [m["ttt"][f"{thr:g}"]["mean_sd"][0] for m in ms]
+                    axk.plot([m["eta"] for m in ms], means, "o-", label=method)
+                axk.set(xscale="log", xlabel="eta", title=f"<= {thr:g} steps")
+            np.atleast_1d(axes)[0].set_ylabel("time to threshold (episodes)")
+            np.atleast_1d(axes)[-1].legend(fontsize=7)
+            fig.tight_layout()
+            written.append(out / f"eta_grid_{env}.png")
+            fig.savefig(written[-1], dpi=120)
+            plt.close(fig)
+
+    fr = [j for j in jobs if j.env == "fourrooms" and (j.path / "subgoals.csv").is_file()]
+    if fr:
+        from srs_torchrl.envs import FOURROOMS_LAYOUT, parse_layout
+
+        kinds: dict[str, np.ndarray] = {}
+        for j in fr:
+            cells, _, grid = parse_layout(FOURROOMS_LAYOUT)
+            counts = kinds.setdefault(j.method, np.zeros(grid.shape))
+            seen = set()
+            with (j.path / "subgoals.csv").open() as f:
+                for r in csv.DictReader(f):
+                    key = (r["series"], r["order"])
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    rr, cc = cells[int(float(r["state"]))].tolist()
+                    counts[rr, cc] += 1
+        fig, axes = plt.subplots(1, len(kinds), figsize=(3.2 * len(kinds), 3.2))
+        for axk, (method, counts) in zip(np.atleast_1d(axes), kinds.items()):
+            _, _, grid = parse_layout(FOURROOMS_LAYOUT)
+            img = np.where(grid.numpy() < 0, np.nan, counts)
+            cmap = plt.get_cmap("viridis").copy()
+            cmap.set_bad("0.15")  # walls
+            im = axk.imshow(img, cmap=cmap)
+            axk.set(title=f"{PAPER_METHOD_NAMES['fourrooms'].get(method, method)} subgoals", xticks=[], yticks=[])
+            fig.colorbar(im, ax=axk, fraction=0.046)
+        fig.tight_layout()
+        written.append(out / "subgoals_fourrooms.png")
+        fig.savefig(written[-1], dpi=120)
+        plt.close(fig)
+    return written
+
+
+def _jsonable(report: dict) -> dict:
+    def conv(x):
+        if isinstance(x, dict):
+            return {k: conv(v) for k, v in x.items() if k not in ("ttt_raw",)}
+        if isinstance(x, (list, tuple)):
+            return [conv(v) for v in x]
+        if isinstance(x, np.ndarray):
+            return x.tolist()
+        if isinstance(x, float) and math.isnan(x):
+            return None
+        return x
+
+    return conv(report)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m srs_torchrl.report", description=__doc__.split("\n")[0])
+    p.add_argument("dirs", nargs="+", help="job or multirun directories")
+    p.add_argument("--out", help="where to write the report (default: <first dir>/report)")
+    p.add_argument("--no-figures", action="store_true")
+    args = p.parse_args(argv)
+    try:
+        jobs = find_jobs(args.dirs)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else Path(args.dirs[0]) / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    report = build_report(jobs)
+    md = render_markdown(report)
+    (out / "report.md").write_text(md)
+    (out / "report.json").write_text(json.dumps(_jsonable(report), indent=1))
+    write_tables(report, out)
+    if not args.no_figures:
+        write_figures(report, jobs, out)
+    print(md)
+    print(f"\nwritten to {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

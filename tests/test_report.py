@@ -1,0 +1,165 @@
+"""The report: statistics against hand computations, and every table cell from the runs' files."""
+from __future__ import annotations
+
+import csv
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from srs_torchrl.metrics import moving_average, time_to_threshold
+from srs_torchrl.metrics.statistics import kaplan_meier, logrank_tests, one_way_anova, pairwise_t_tests
+
+
+# -- statistics by hand ---------------------------------------------------------------------
+def test_anova_by_hand():
+    groups = {"a": [1.0, 2.0, 3.0], "b": [4.0, 5.0, 6.0], "c": [7.0, 8.0, 12.0]}
+    x = [np.array(v) for v in groups.values()]
+    grand = np.concatenate(x).mean()
+    ssb = sum(len(g) * (g.mean() - grand) ** 2 for g in x)
+    ssw = sum(((g - g.mean()) ** 2).sum() for g in x)
+    F = (ssb / 2) / (ssw / 6)
+    r = one_way_anova(groups)
+    assert r["F"] == pytest.approx(F)
+    from scipy.stats import f as fdist
+
+    assert r["p"] == pytest.approx(fdist.sf(F, 2, 6))
+
+
+def test_t_tests_and_holm_by_hand():
+    groups = {"a": [1.0, 2.0, 3.0], "b": [4.0, 5.0, 6.0], "c": [1.0, 2.0, 4.0]}
+    rows = pairwise_t_tests(groups, correction="holm")
+    # a vs b: diff -3, pooled variance 1, se = sqrt(2/3)
+    assert rows[0]["t"] == pytest.approx(-3 / math.sqrt(2 / 3))
+    raw = [r["p"] for r in rows]
+    order = np.argsort(raw)
+    # Holm: p_(i) * (m - i + 1), made monotone, capped at 1
+    adj = np.empty(3)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, raw[i] * (3 - rank)))
+        adj[i] = running
+    assert [r["p_adjusted"] for r in rows] == pytest.approx(adj.tolist())
+
+
+def test_logrank_by_hand():
+    # A: events at 1 and 2; B: events at 3 and 4. Hand: O_A - E_A = 2 - 5/6, V = 1/4 + 2/9.
+    chi2 = (2 - 5 / 6) ** 2 / (1 / 4 + 2 / 9)
+    from scipy.stats import chi2 as chi2dist
+
+    row = logrank_tests({"A": [1.0, 2.0], "B": [3.0, 4.0]}, horizon=10)[0]
+    assert abs(row["statistic"]) == pytest.approx(math.sqrt(chi2))
+    assert row["p"] == pytest.approx(chi2dist.sf(chi2, 1))
+
+
+def test_kaplan_meier_with_censoring():
+    t, s = kaplan_meier([2.0, float("nan"), 4.0, float("nan")], horizon=10)
+    # at 2: 3/4 survive; at 4: 3/4 * 2/3 = 1/2; the two never-reaching runs are censored at 10
+    assert list(t[:2]) == [2.0, 4.0] and list(s[:2]) == pytest.approx([0.75, 0.5])
+
+
+def test_time_to_threshold_on_constructed_curves():
+    steps = torch.tensor([[900.0, 600.0, 400.0, 60.0, 40.0],
+                          [1000.0, 1000.0, 1000.0, 1000.0, 1000.0],
+                          [50.0, 50.0, 50.0, 50.0, 50.0]])
+    ttt = time_to_threshold(steps, [500, 50], window=1)
+    assert ttt[0].tolist() == [3.0, 5.0]
+    assert torch.isnan(ttt[1]).all()  # never: NaN, not capped
+    assert ttt[2].tolist() == [1.0, 1.0]
+    # moving average of 2: run 0 smoothed = [nan, 750, 500, 230, 50]
+    assert moving_average(steps, 2)[0, 1:].tolist() == [750.0, 500.0, 230.0, 50.0]
+    assert time_to_threshold(steps, [500, 50], window=2)[0].tolist() == [3.0, 5.0]
+    # a truncated (not terminated) episode never counts, however short
+    goal = torch.ones_like(steps, dtype=torch.bool)
+    goal[2, :3] = False
+    assert time_to_threshold(steps, [500], 1, goal)[2].item() == 4.0
+
+
+# -- the report on a tiny real multirun -----------------------------------------------------
+def run(*args):
+    r = subprocess.run([sys.executable, "-W", "ignore", *args], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return r
+
+
+@pytest.fixture(scope="module")
+def tiny_sweep(tmp_path_factory):
+    sweep = tmp_path_factory.mktemp("sweep")
+    run("-m", "srs_torchrl.train", "-m", "shaping=none,hsrs,nrs", "runs=3", "episodes=6", "env.max_steps=150",
+        "env.metrics.asymptotic_window=2", "progress=false", "logger=none", f"hydra.sweep.dir={sweep}")
+    return sweep
+
+
+def independent_ttt(rows, threshold):
+    """First episode with steps <= threshold that ended at the goal, per run (plain Python)."""
+    out = {}
+    for r in sorted(rows, key=lambda r: (int(r["run"]), int(r["episode"]))):
+        key = int(r["run"])
+        out.setdefault(key, None)
+        if out[key] is None and int(r["steps"]) <= threshold and r["terminated"] == "1":
+            out[key] = int(r["episode"])
+    return out
+
+
+def test_report_cells_are_computed_from_the_episode_files(tiny_sweep, tmp_path):
+    out = tmp_path / "report"
+    r = run("-m", "srs_torchrl.report", str(tiny_sweep), "--out", str(out))
+    assert "Time to threshold" in r.stdout and "SARSA" in r.stdout
+    for f in ("report.md", "time_to_threshold.csv", "asymptotic.csv", "tests.csv",
+              "learning_curves_fourrooms.png", "kaplan_meier_fourrooms.png", "subgoals_fourrooms.png"):
+        assert (out / f).is_file(), f
+    table = list(csv.DictReader((out / "time_to_threshold.csv").open()))
+    asym = {r["method"]: r for r in csv.DictReader((out / "asymptotic.csv").open())}
+    names = {"none": "SARSA", "hsrs": "HSRS", "nrs": "NRS"}
+    for job in tiny_sweep.iterdir():
+        if not (job / "episodes.csv").exists():
+            continue
+        method = names[job.name.split("_")[2]]
+        rows = list(csv.DictReader((job / "episodes.csv").open()))
+        for thr in (500, 300, 100, 50):
+            ttt = independent_ttt(rows, thr)
+            reached = [v for v in ttt.values() if v is not None]
+            cell = next(c for c in table if c["method"] == method and c["threshold"] == f"{thr}")
+            assert int(cell["never_reached"]) == sum(v is None for v in ttt.values())
+            assert int(cell["runs"]) == len(ttt)
+            if reached:
+                assert float(cell["mean"]) == pytest.approx(np.mean(reached))
+            else:
+                assert cell["mean"] in ("", "nan")
+        per_run = {}
+        for r in rows:
+            if int(r["episode"]) > 4:  # window 2 of 6 episodes
+                per_run.setdefault(r["run"], []).append(int(r["steps"]))
+        means = [np.mean(v) for v in per_run.values()]
+        assert float(asym[method]["mean"]) == pytest.approx(np.mean(means))
+        assert float(asym[method]["sd"]) == pytest.approx(np.std(means, ddof=1))
+    # the paper's numbers sit beside ours for the paper's eta
+    sarsa_500 = next(c for c in table if c["method"] == "SARSA" and c["threshold"] == "500")
+    assert float(sarsa_500["paper_mean"]) == 3.2
+
+
+def test_report_rejects_a_directory_without_jobs(tmp_path):
+    r = subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.report", str(tmp_path)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "no finished job" in r.stderr
+
+
+def test_submitit_local_launcher(tmp_path):
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    sweep = tmp_path / "sweep"
+    run("-m", "srs_torchrl.train", "-m", "shaping=none,hsrs", "hydra/launcher=submitit_local",
+        "hydra.launcher.timeout_min=10", "runs=1", "episodes=2", "env.max_steps=30", "progress=false", "logger=none",
+        f"hydra.sweep.dir={sweep}")
+    assert len(list(sweep.glob("*/summary.json"))) == 2
+
+
+@pytest.mark.slow
+def test_every_experiment_preset_runs_on_a_tiny_budget(tmp_path):
+    sweep = tmp_path / "sweep"
+    run("-m", "srs_torchrl.train", "-m", "experiment=glob(*)", "runs=1", "episodes=2", "env.max_steps=30",
+        "progress=false", "logger=none", f"hydra.sweep.dir={sweep}")
+    assert list(sweep.glob("*/summary.json"))
