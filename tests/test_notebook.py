@@ -1,0 +1,29 @@
+"""notebooks/analysis.ipynb runs top to bottom on a tiny real job."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+NOTEBOOK = Path(__file__).resolve().parent.parent / "notebooks" / "analysis.ipynb"
+
+
+def test_analysis_notebook_executes(tmp_path, monkeypatch):
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    sweep = tmp_path / "sweep"
+    r = subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", "-m", "shaping=none,hsrs", "runs=2",
+                        "episodes=4", "env.max_steps=80", "progress=false", "logger=none", f"hydra.sweep.dir={sweep}"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    monkeypatch.setenv("SRS_OUTPUTS", str(sweep))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
+                            resources={"metadata": {"path": str(NOTEBOOK.parent)}}).execute()
+    text = "".join(o.get("text", "") + str(o.get("data", {}).get("text/markdown", ""))
+                   for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
+    assert "Time to threshold" in text and "2 jobs" in text
