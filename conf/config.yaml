@@ -2,20 +2,22 @@
 # line (`runs=10 episodes=200 shaping.eta=0.1 env.max_steps=500`), every group by name.
 defaults:
   - train_schema          # the TrainConfig dataclass: unknown keys and wrong types fail here
-  - env: fourrooms        # the domain and its paper settings: fourrooms
-  - agent: ${env}         # the domain's learner from the paper (fourrooms -> sarsa); agent=sarsa picks one
+  - env: fourrooms        # the domain and its paper settings: fourrooms | pinball
+  - agent: ${env}         # the domain's learner from the paper (fourrooms -> sarsa, pinball -> actor_critic)
   - shaping: hsrs         # none | hsrs | rsrs | nrs
   - logger: tensorboard   # tensorboard | none
-  - experiment: null      # presets that change several groups: fourrooms_authors, ...
+  - experiment: null      # presets that change several groups: fourrooms_authors, pinball_authors
   - _self_
 
 runs: 100          # independent runs per subgoal series (10 human series x 100 = 1000 envs)
-episodes: 1000     # episodes each run learns for
+episodes: ${env.episodes}  # episodes each run learns for: the domain's budget (fourrooms 1000, pinball 250)
 seed: 0
 device: cpu
 threads: 1         # torch threads: the batched tabular ops are tiny, and extra threads only contend
 steps_per_batch: 1 # env steps per collector batch; 1 = exact online SARSA
 progress: true
+checkpoint_interval_s: 120  # a checkpoint every 2 minutes, at the end and on Ctrl-C
+resume: null       # resume=<job dir>: continue a stopped job (give the same overrides)
 
 hydra:
   run:

@@ -41,10 +41,27 @@ class FourRoomsEnvConfig:
     slip_mode: str = "sutton"  # sutton (one of the other 3 actions) | uniform_neighbour
     goal_reward: float = 1.0
     max_steps: int = 1000  # time limit per episode (a truncation)
+    episodes: int = 1000  # the paper's episode budget of this domain (the root `episodes` defaults to it)
     eta: float = 0.01  # HSRS/RSRS eta of this domain (the paper's grid search)
     nrs_eta: float = 0.01  # NRS eta of this domain
     achiever: AchieverConfig = field(default_factory=AchieverConfig)
     metrics: MetricsConfig = field(default_factory=lambda: MetricsConfig(thresholds=[500, 300, 100, 50]))
+
+
+@dataclass
+class PinballEnvConfig:
+    name: str = "pinball"
+    map: str = "simple"  # a standard map (simple | hard | medium | box | empty) or a path to a .cfg file
+    noise: float = 0.1  # probability that a uniformly random action is executed instead
+    reward_mode: str = "paper"  # paper (-1 / -5 per step, +10000 at the target) | goal_only (authors')
+    max_steps: int = 10000  # time limit per episode (a truncation)
+    episodes: int = 250  # the paper's episode budget of this domain (the root `episodes` defaults to it)
+    eta: float = 100.0  # HSRS/RSRS eta (the paper's grid search)
+    nrs_eta: float = 100.0  # NRS eta
+    achiever: AchieverConfig = field(default_factory=lambda: AchieverConfig(kind="radius", indices=[0, 1]))
+    metrics: MetricsConfig = field(
+        default_factory=lambda: MetricsConfig(thresholds=[3000, 2000, 1000, 500], smoothing=10, asymptotic_window=50)
+    )
 
 
 @dataclass
@@ -55,6 +72,19 @@ class SARSAConfig:
     temperature: float = 0.01  # not stated in the paper; the authors' code used 0.01
     target: str = "sarsa"  # sarsa (executed next action) | expected | fresh (authors')
     init: float = 0.0  # initial Q value
+
+
+@dataclass
+class ActorCriticConfig:
+    name: str = "actor_critic"
+    lr: float = 0.01  # paper text (both actor and critic); the authors' configs used 0.001
+    actor_lr: Optional[float] = None  # null = lr
+    critic_lr: Optional[float] = None  # null = lr
+    gamma: float = 0.99
+    order: int = 3  # Fourier basis order: (order + 1)^4 = 256 features on pinball's state
+    variant: str = "paper"  # paper (Q(s, a) critic by SARSA, actor weighted by Q) | advantage (V critic, TD error)
+    normalize_step: bool = False  # divide the step sizes by ||phi(s)||_2 (the authors' code)
+    init: float = 0.0  # initial value of every actor and critic weight
 
 
 @dataclass
@@ -84,12 +114,14 @@ class TrainConfig:
     shaping: ShapingConfig = MISSING
     logger: LoggerConfig = MISSING
     runs: int = 100  # independent runs per subgoal series (the base learner: runs in total)
-    episodes: int = 1000  # episodes each run learns for
+    episodes: int = 1000  # episodes each run learns for (config.yaml: ${env.episodes}, the domain's budget)
     seed: int = 0
     device: str = "cpu"
     threads: int = 1  # torch intra-op threads; small batched ops run fastest on one
     steps_per_batch: int = 1  # env steps per collector batch per env; 1 = exact online SARSA
     progress: bool = True  # show a progress bar
+    checkpoint_interval_s: float = 120.0  # seconds between checkpoints (<job>/ckpt/last.pt)
+    resume: Optional[str] = None  # a job directory to continue (same config); outputs go there
     output_dir: str = "${hydra:runtime.output_dir}"
 
 
@@ -97,6 +129,8 @@ def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainConfig)
     cs.store(group="env", name="fourrooms_schema", node=FourRoomsEnvConfig)
+    cs.store(group="env", name="pinball_schema", node=PinballEnvConfig)
     cs.store(group="agent", name="sarsa_schema", node=SARSAConfig)
+    cs.store(group="agent", name="actor_critic_schema", node=ActorCriticConfig)
     cs.store(group="shaping", name="shaping_schema", node=ShapingConfig)
     cs.store(group="logger", name="logger_schema", node=LoggerConfig)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import logging
 import subprocess
+import sys
 from pathlib import Path
 
 import hydra
@@ -18,7 +19,8 @@ from omegaconf import DictConfig, OmegaConf
 from srs_torchrl.config import register_configs
 from srs_torchrl.metrics import summarize_runs
 from srs_torchrl.training.builders import build_experiment
-from srs_torchrl.training.online import OnlineTrainer
+from srs_torchrl.training.checkpoint import Checkpointer
+from srs_torchrl.training.online import Interrupted, NonFiniteError, OnlineTrainer
 
 log = logging.getLogger("srs_torchrl.train")
 register_configs()
@@ -84,25 +86,108 @@ def make_logger(cfg: DictConfig, out: Path):
     raise ValueError(f"logger.name={cfg.logger.name!r}: expected tensorboard or none")
 
 
+#: Keys that may differ between a job and its resumption (they do not change the results).
+RESUME_FREE_KEYS = ("output_dir", "resume", "progress", "checkpoint_interval_s", "threads", "logger")
+
+
+def check_config(cfg: DictConfig) -> None:
+    """Value checks that types alone do not catch; each message names the key."""
+    import math
+
+    for key in ("shaping.eta", "agent.lr", "agent.gamma"):
+        value = OmegaConf.select(cfg, key)
+        if value is not None and (not math.isfinite(float(value)) or float(value) < 0):
+            raise ValueError(f"{key}={value}: expected a finite number >= 0")
+    thresholds = list(cfg.env.metrics.thresholds)
+    if not thresholds or any(not (float(t) > 0 and math.isfinite(float(t))) for t in thresholds):
+        raise ValueError(f"env.metrics.thresholds={thresholds}: expected a non-empty list of positive numbers")
+    for key in ("runs", "episodes", "threads", "steps_per_batch"):
+        if OmegaConf.select(cfg, key) is not None and int(cfg[key]) < 1:
+            raise ValueError(f"{key}={cfg[key]}: expected an integer >= 1")
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def job_directory(cfg: DictConfig) -> Path:
+    """Where the job writes: a new directory, or the job being resumed (checked against cfg)."""
+    import yaml
+
+    if cfg.resume is None:
+        out = Path(cfg.output_dir)
+        if any((out / name).exists() for name in ("summary.json", "episodes.csv", "ckpt")):
+            raise ValueError(f"{out} already holds a job: refusing to overwrite it (resume={out} continues it)")
+        return out
+    out = Path(cfg.resume)
+    if not (out / "config.yaml").is_file() or not (out / "ckpt" / "last.pt").is_file():
+        raise ValueError(f"resume={cfg.resume}: not a job directory with a checkpoint "
+                         "(expected config.yaml and ckpt/last.pt in it)")
+    if (out / "summary.json").is_file():
+        raise ValueError(f"resume={cfg.resume}: that job has already finished (summary.json exists)")
+    saved = _flat(yaml.safe_load((out / "config.yaml").read_text()))
+    current = _flat(OmegaConf.to_container(cfg, resolve=True))
+    free = lambda k: k.split(".")[0] in RESUME_FREE_KEYS  # noqa: E731
+    diff = sorted(k for k in set(saved) | set(current) if not free(k) and saved.get(k) != current.get(k))
+    if diff:
+        shown = ", ".join(f"{k}: job {saved.get(k)!r} vs now {current.get(k)!r}" for k in diff[:5])
+        raise ValueError(f"resume={cfg.resume} belongs to another config ({shown}); give the job's own overrides")
+    return out
+
+
+def write_partial(trainer: OnlineTrainer, experiment, cfg: DictConfig, out: Path) -> None:
+    """On an interrupt: the episodes so far and how far each run got."""
+    trainer.episode_log.write_csv(out / "episodes.csv.partial")
+    n = experiment.env.batch_size.numel()
+    steps = trainer.episode_log.matrix("steps", n, cfg.episodes)
+    done = (~torch.isnan(steps)).sum(1)
+    m = cfg.env.metrics
+    from srs_torchrl.metrics import time_to_threshold
+
+    reached = trainer.episode_log.matrix("terminated", n, cfg.episodes) == 1
+    ttt = time_to_threshold(steps, list(m.thresholds), m.smoothing, reached)
+    partial = {
+        "partial": True, "env_steps": trainer.stats.env_steps, "episodes_finished_per_run": done.tolist(),
+        "time_to_threshold_reached_so_far": {f"{t:g}": int((~torch.isnan(ttt[:, j])).sum())
+                                             for j, t in enumerate(m.thresholds)},
+        "resume": f"python -m srs_torchrl.train <the same overrides> resume={out}",
+    }
+    (out / "summary_partial.json").write_text(json.dumps(partial, indent=1))
+
+
 def run(cfg: DictConfig) -> dict:
-    """Trains one job and writes its outputs into ``cfg.output_dir``; returns the summary."""
-    out = Path(cfg.output_dir)
+    """Trains one job and writes its outputs into its job directory; returns the summary."""
+    check_config(cfg)
+    out = job_directory(cfg)
     out.mkdir(parents=True, exist_ok=True)
-    if cfg.threads < 1:
-        raise ValueError(f"threads={cfg.threads} must be >= 1")
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)  # the policy's action sampling; the env has its own generator
-    experiment = build_experiment(cfg)
-    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    if experiment.series is not None:
-        write_series_csv(experiment, out / "subgoals.csv", cfg.env.name)
+    experiment = build_experiment(cfg)  # bad subgoals, maps, ... fail here, before any output
+    checkpointer = Checkpointer(out, cfg.checkpoint_interval_s)
+    resume_state = checkpointer.load() if cfg.resume is not None else None
+    if resume_state is None:
+        (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        if experiment.series is not None:
+            write_series_csv(experiment, out / "subgoals.csv", cfg.env.name)
     meta = {"seed": cfg.seed, "git_commit": git_commit(), "n_envs": experiment.env.batch_size.numel(),
             "torch": torch.__version__}
     logger = make_logger(cfg, out)
     trainer = OnlineTrainer(experiment, cfg.episodes, cfg.steps_per_batch, logger, cfg.logger.log_interval,
                             cfg.progress)
-    episode_log = trainer.run()
+    try:
+        episode_log = trainer.run(checkpointer, resume_state)
+    except Interrupted:
+        write_partial(trainer, experiment, cfg, out)
+        raise
     episode_log.write_csv(out / "episodes.csv")
+    (out / "episodes.csv.partial").unlink(missing_ok=True)
+    (out / "summary_partial.json").unlink(missing_ok=True)
     steps = episode_log.matrix("steps", meta["n_envs"], cfg.episodes)
     reached_goal = episode_log.matrix("terminated", meta["n_envs"], cfg.episodes) == 1
     m = cfg.env.metrics
@@ -135,7 +220,16 @@ def run(cfg: DictConfig) -> dict:
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def main(cfg: DictConfig) -> float:
-    summary = run(cfg)
+    try:
+        summary = run(cfg)
+    except (ValueError, NonFiniteError) as e:
+        log.error("%s", e)
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    except Interrupted as e:
+        log.warning("%s", e)
+        print(f"interrupted: {e}", file=sys.stderr)
+        sys.exit(130)
     return summary["asymptotic_steps"]["mean"]
 
 

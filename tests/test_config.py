@@ -46,6 +46,25 @@ def test_authors_preset_values():
     assert make(["experiment=fourrooms_authors", "shaping=nrs"]).shaping.eta == 0.01
 
 
+def test_pinball_defaults_are_the_paper_job():
+    cfg = make(["env=pinball"])
+    assert cfg.env.name == "pinball" and cfg.agent.name == "actor_critic" and cfg.shaping.name == "hsrs"
+    assert (cfg.runs, cfg.episodes, cfg.env.max_steps) == (100, 250, 10000)  # pinball's own episode budget
+    assert (cfg.agent.lr, cfg.agent.gamma, cfg.agent.order, cfg.agent.variant) == (0.01, 0.99, 3, "paper")
+    assert cfg.shaping.eta == 100 and cfg.env.map == "simple" and cfg.env.reward_mode == "paper"
+    assert list(cfg.env.metrics.thresholds) == [3000, 2000, 1000, 500] and cfg.env.metrics.smoothing == 10
+    assert cfg.env.achiever.kind == "radius" and list(cfg.env.achiever.indices) == [0, 1]
+    assert make(["env=pinball", "episodes=20"]).episodes == 20
+    assert make(["env=fourrooms"]).episodes == 1000
+
+
+def test_pinball_authors_preset_values():
+    cfg = make(["experiment=pinball_authors", "shaping=hsrs"])
+    assert (cfg.env.name, cfg.agent.lr, cfg.agent.normalize_step, cfg.env.reward_mode) == (
+        "pinball", 0.001, True, "goal_only")
+    assert cfg.shaping.eta == 1000 and make(["experiment=pinball_authors", "shaping=nrs"]).shaping.eta == 100
+
+
 def test_overrides():
     cfg = make(["runs=10", "episodes=200", "seed=3", "shaping.eta=0.1", "env.max_steps=500", "agent.lr=0.5"])
     assert (cfg.runs, cfg.episodes, cfg.seed, cfg.shaping.eta, cfg.env.max_steps, cfg.agent.lr) == (

@@ -12,6 +12,7 @@ slip: 0.3333333333333333  # "the action failed with probability 0.33"
 slip_mode: sutton       # sutton: one of the other three actions | uniform_neighbour
 goal_reward: 1.0
 max_steps: 1000         # episode cap (a truncation: learners bootstrap through it)
+episodes: 1000          # the paper's budget; the root `episodes` defaults to it (episodes=200 overrides)
 eta: 0.01               # HSRS/RSRS eta (paper: grid 0.01, 0.1, 1, 10, 100 -> 0.01)
 nrs_eta: 0.01           # NRS eta (paper: 0.01)
 achiever:

@@ -1,5 +1,11 @@
 """Learners as TorchRL modules and loss modules (no training loop here)."""
+from srs_torchrl.agents.actor_critic_loss import AC_VARIANTS, ActorCriticLoss
+from srs_torchrl.agents.fourier import FourierBasis
+from srs_torchrl.agents.linear import LinearHead, linear_critic, softmax_actor
 from srs_torchrl.agents.qtable import BoltzmannLogits, QTable, boltzmann_actor
 from srs_torchrl.agents.sarsa_loss import SARSA_TARGETS, SARSALoss
 
-__all__ = ["BoltzmannLogits", "QTable", "SARSALoss", "SARSA_TARGETS", "boltzmann_actor"]
+__all__ = [
+    "AC_VARIANTS", "ActorCriticLoss", "BoltzmannLogits", "FourierBasis", "LinearHead", "QTable", "SARSALoss",
+    "SARSA_TARGETS", "boltzmann_actor", "linear_critic", "softmax_actor",
+]

@@ -21,6 +21,8 @@ def moving_average(curves: torch.Tensor, window: int) -> torch.Tensor:
     x = curves.double()
     if window == 1:
         return x.clone()
+    if window > x.shape[-1]:  # fewer episodes than the window (a tiny budget): no average yet
+        return torch.full_like(x, math.nan)
     c = torch.nn.functional.pad(x.cumsum(-1), (1, 0))
     out = (c[..., window:] - c[..., :-window]) / window
     return torch.cat([torch.full((*x.shape[:-1], window - 1), math.nan, dtype=x.dtype), out], -1)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 import math
 from collections import defaultdict
+from collections.abc import Callable, Sequence
 from importlib import resources
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import torch
 
 from srs_torchrl.shaping.series import SubgoalSeries
 
-__all__ = ["read_subgoal_csv", "paper_subgoal_file", "random_series", "reachable_states"]
+__all__ = ["read_subgoal_csv", "paper_subgoal_file", "random_points_series", "random_series", "reachable_states"]
 
 #: The state columns of each domain's CSV schema (besides ``series`` and ``order``).
 STATE_COLUMNS = {"fourrooms": ("state",), "pinball": ("x", "y")}
@@ -123,3 +124,38 @@ def random_series(
     g = torch.Generator().manual_seed(int(seed))
     picks = [cands[torch.randperm(cands.shape[0], generator=g)[:length]] for _ in range(n_series)]
     return SubgoalSeries.ordered([p.tolist() for p in picks], labels=labels)
+
+
+def random_points_series(
+    is_free: Callable[[torch.Tensor], torch.Tensor], n_series: int, length: int, seed: int,
+    low: Sequence[float] = (0.0, 0.0), high: Sequence[float] = (1.0, 1.0), labels: list[int] | None = None,
+    max_draws: int = 1_000_000,
+) -> SubgoalSeries:
+    """``n_series`` random ordered series of ``length`` points, uniform over the free part of a box.
+
+    Points are drawn uniformly in ``[low, high]`` and kept where ``is_free(points [M, d]) -> [M]``
+    is True (rejection sampling), with a seeded generator of its own: the same seed gives the
+    same series. For pinball, ``is_free`` is ``PinballMap.is_free`` with a margin.
+
+    Examples:
+        >>> disc = lambda xy: ((xy - 0.5) ** 2).sum(-1) < 0.25 ** 2
+        >>> s = random_points_series(disc, n_series=3, length=2, seed=0)
+        >>> s.centres.shape, bool(disc(s.centres.reshape(-1, 2).double()).all())
+        (torch.Size([3, 2, 2]), True)
+    """
+    if length < 1 or n_series < 1:
+        raise ValueError(f"need n_series >= 1 and length >= 1, got {n_series} and {length}")
+    lo = torch.as_tensor(low, dtype=torch.float64)
+    hi = torch.as_tensor(high, dtype=torch.float64)
+    g = torch.Generator().manual_seed(int(seed))
+    need, kept, drawn = n_series * length, [], 0
+    while sum(k.shape[0] for k in kept) < need:
+        if drawn >= max_draws:
+            raise ValueError(f"found only {sum(k.shape[0] for k in kept)} free points in {drawn} uniform draws "
+                             f"(needed {need}): is there any free space?")
+        batch = max(4 * need, 1024)
+        pts = lo + (hi - lo) * torch.rand(batch, lo.numel(), generator=g, dtype=torch.float64)
+        kept.append(pts[is_free(pts)])
+        drawn += batch
+    pts = torch.cat(kept)[:need].reshape(n_series, length, -1)
+    return SubgoalSeries.ordered(pts.tolist(), labels=labels)

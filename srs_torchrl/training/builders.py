@@ -1,19 +1,27 @@
 """From a config to objects: the batched env with its shaping, and the learner."""
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 from omegaconf import DictConfig
+from torchrl.data import Bounded
 from torchrl.envs import Compose, EnvBase, RewardSum, StepCounter, TransformedEnv
 
-from srs_torchrl.agents import QTable, SARSALoss, boltzmann_actor
-from srs_torchrl.envs import FOURROOMS_LAYOUT, FourRoomsEnv
+from srs_torchrl.agents import (
+    ActorCriticLoss, FourierBasis, LinearHead, QTable, SARSALoss, boltzmann_actor, linear_critic, softmax_actor,
+)
+from srs_torchrl.envs import FOURROOMS_LAYOUT, STANDARD_MAPS, FourRoomsEnv, PinballEnv, PinballMap
 from srs_torchrl.shaping import SubgoalSeries, SubgoalShaping, make_achiever, make_potential
-from srs_torchrl.shaping.sources import STATE_COLUMNS, paper_subgoal_file, random_series, read_subgoal_csv, reachable_states
+from srs_torchrl.shaping.sources import (
+    STATE_COLUMNS, paper_subgoal_file, random_points_series, random_series, read_subgoal_csv, reachable_states,
+)
 
-__all__ = ["Experiment", "build_experiment", "build_series", "build_base_env"]
+__all__ = ["Experiment", "build_experiment", "build_series", "build_base_env", "build_learner", "pinball_map"]
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -42,7 +50,48 @@ def build_base_env(env_cfg: DictConfig, batch_size: int, device: str, seed: int)
         )
         env.set_seed(seed)
         return env
-    raise ValueError(f"env.name={env_cfg.name!r}: no such domain (available: fourrooms)")
+    if env_cfg.name == "pinball":
+        env = PinballEnv(batch_size=[batch_size], map=pinball_map(env_cfg.map), noise=env_cfg.noise,
+                         reward_mode=env_cfg.reward_mode, device=device)
+        env.set_seed(seed)
+        return env
+    raise ValueError(f"env.name={env_cfg.name!r}: no such domain (available: fourrooms, pinball)")
+
+
+def pinball_map(name: str) -> PinballMap:
+    """``env.map``: a standard map name or the path of a map file in the usual pinball format."""
+    if name in STANDARD_MAPS:
+        return PinballMap.standard(name)
+    path = Path(name)
+    if not path.is_file():
+        raise ValueError(f"env.map={name!r}: neither a standard map {list(STANDARD_MAPS)} nor an existing map file")
+    try:
+        return PinballMap.from_file(path)
+    except ValueError as e:
+        raise ValueError(f"env.map={name!r}: bad pinball map file: {e}") from None
+
+
+def check_pinball_subgoals(series: SubgoalSeries, pmap: PinballMap, source: str, strict: bool = True) -> None:
+    """Every subgoal centre must lie in free space: within the walls and inside no obstacle.
+
+    ``strict=False`` logs a warning instead of raising: the paper's shipped random series have
+    three centres inside obstacles of the simple map (series 2 subgoal 1, series 6 subgoal 1,
+    series 8 subgoal 2). They are the data the paper ran on, so they are kept as they are. The
+    ball centre reaches such a circle only where it sticks out of the obstacle by more than the
+    ball radius: the first one (0.006 inside) is achievable, the other two (0.035 and 0.025
+    inside, circles of radius 0.04, ball radius 0.02) practically never, so series 6 and 8 shape
+    at most up to that subgoal.
+    """
+    free = pmap.is_free(series.centres.double()) | ~series.valid
+    if bool(free.all()):
+        return
+    bad = [(int(series.labels[n]), k + 1, series.centres[n, k].tolist()) for n, k in (~free).nonzero().tolist()]
+    where = ", ".join(f"subgoal {k} of series {label} at ({xy[0]:.4g}, {xy[1]:.4g})" for label, k, xy in bad)
+    msg = (f"{source}: {where} {'is' if len(bad) == 1 else 'are'} inside an obstacle or outside the walls of "
+           f"pinball map {pmap.source}: expected subgoal centres in free space")
+    if strict:
+        raise ValueError(msg)
+    log.warning("%s (kept: this is the paper's shipped data)", msg)
 
 
 def build_series(cfg: DictConfig, probe_env: EnvBase) -> tuple[SubgoalSeries, dict]:
@@ -50,18 +99,36 @@ def build_series(cfg: DictConfig, probe_env: EnvBase) -> tuple[SubgoalSeries, di
     sh, domain = cfg.shaping, cfg.env.name
     columns = STATE_COLUMNS.get(domain)
     extra = ("radius",) if domain == "pinball" else ()
-    if sh.subgoals in ("human", "random"):
-        return read_subgoal_csv(paper_subgoal_file(domain, sh.subgoals), columns, extra)
     if sh.subgoals == "generate":
         seed = cfg.seed if sh.generate_seed is None else sh.generate_seed
         if domain == "fourrooms":
             cands = reachable_states(probe_env.table.cpu(), probe_env.start)
             cands = cands[(cands != probe_env.start) & (cands != probe_env.goal)]
             return random_series(cands, sh.generate_series, sh.generate_length, seed), {}
+        if domain == "pinball":
+            # Centres uniform over free space, at least a subgoal radius from every wall and
+            # obstacle, so that the whole circle is free; the radius is the target's (as in the paper).
+            pmap = probe_env.map
+            radius = float(cfg.env.achiever.radius or pmap.target_radius)
+            series = random_points_series(lambda xy: pmap.is_free(xy, margin=radius), sh.generate_series,
+                                          sh.generate_length, seed)
+            return series, {"radius": torch.full((series.num_series, series.num_subgoals), radius)}
         raise ValueError(f"shaping.subgoals=generate is not available for env {domain!r}")
     if columns is None:
         raise ValueError(f"env {domain!r} has no subgoal CSV schema")
-    return read_subgoal_csv(sh.subgoals, columns, extra)
+    shipped = sh.subgoals in ("human", "random")
+    path = paper_subgoal_file(domain, sh.subgoals) if shipped else sh.subgoals
+    series, extras = read_subgoal_csv(path, columns, extra)
+    if domain == "pinball":
+        check_pinball_subgoals(series, probe_env.map, f"shaping.subgoals={sh.subgoals}", strict=not shipped)
+        bad = (extras["radius"] <= 0) & series.valid
+        if bool(bad.any()):
+            n, k = bad.nonzero()[0].tolist()
+            raise ValueError(f"shaping.subgoals={sh.subgoals}: subgoal {k + 1} of series {int(series.labels[n])} has "
+                             f"radius {extras['radius'][n, k].item():g}: expected a radius > 0")
+        # Padding slots of shorter series are never achieved; give them a valid radius.
+        extras["radius"] = torch.where(series.valid, extras["radius"], torch.ones_like(extras["radius"]))
+    return series, extras
 
 
 def build_experiment(cfg: DictConfig) -> Experiment:
@@ -116,4 +183,38 @@ def build_learner(cfg: DictConfig, env: EnvBase, n_envs: int):
         loss.make_value_estimator(gamma=ag.gamma)
         optimizer = torch.optim.SGD(qtable.parameters(), lr=ag.lr)
         return policy, loss, optimizer
-    raise ValueError(f"agent.name={ag.name!r}: no such learner (available: sarsa)")
+    if ag.name == "actor_critic":
+        return build_actor_critic(cfg, env, n_envs)
+    raise ValueError(f"agent.name={ag.name!r}: no such learner (available: sarsa, actor_critic)")
+
+
+def build_actor_critic(cfg: DictConfig, env: EnvBase, n_envs: int):
+    """A softmax actor and a linear critic over a Fourier basis of the env's bounded observation."""
+    ag = cfg.agent
+    lrs = {}
+    for key in ("actor_lr", "critic_lr"):
+        value = ag.lr if ag[key] is None else float(ag[key])
+        if not (value == value and abs(value) != float("inf")) or value < 0:
+            raise ValueError(f"agent.{key}={value} must be finite and >= 0")
+        lrs[key] = value
+    spec = env.base_env.observation_spec["observation"]
+    if not isinstance(spec, Bounded) or not spec.dtype.is_floating_point:
+        raise ValueError(f"agent=actor_critic needs a bounded continuous observation (e.g. env=pinball); env "
+                         f"{cfg.env.name!r} has {type(spec).__name__} {spec.dtype}")
+    dim = spec.shape[-1]
+    low = spec.space.low.reshape(-1, dim)[0].cpu()
+    high = spec.space.high.reshape(-1, dim)[0].cpu()
+    basis = FourierBasis(low, high, order=ag.order).to(cfg.device)
+    n_actions = env.base_env.action_spec.space.n
+    paper = ag.variant == "paper"
+    actor_head = LinearHead(n_envs, basis.num_features, n_actions, init=ag.init).to(cfg.device)
+    critic_head = LinearHead(n_envs, basis.num_features, n_actions if paper else 1, init=ag.init).to(cfg.device)
+    policy = softmax_actor(basis, actor_head, env.action_spec)
+    critic = linear_critic(basis, critic_head, "action_value" if paper else "state_value")
+    loss = ActorCriticLoss(policy, critic, variant=ag.variant, normalize_step=ag.normalize_step)
+    loss.make_value_estimator(gamma=ag.gamma)
+    optimizer = torch.optim.SGD([
+        {"params": list(actor_head.parameters()), "lr": lrs["actor_lr"]},
+        {"params": list(critic_head.parameters()), "lr": lrs["critic_lr"]},
+    ], lr=ag.lr)
+    return policy, loss, optimizer

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import logging
+import signal
 import time
 from dataclasses import dataclass, field
 
@@ -10,9 +11,18 @@ from tensordict import TensorDict
 from torchrl.collectors import Collector
 
 from srs_torchrl.training.builders import Experiment
+from srs_torchrl.training.checkpoint import Checkpointer, env_generators
 from srs_torchrl.training.episode_log import EpisodeLog
 
-__all__ = ["OnlineTrainer", "TrainStats"]
+__all__ = ["OnlineTrainer", "TrainStats", "Interrupted", "NonFiniteError"]
+
+
+class Interrupted(Exception):
+    """SIGINT stopped the job after its current batch; a checkpoint was written."""
+
+
+class NonFiniteError(FloatingPointError):
+    """A NaN or infinite value appeared in training; the last good checkpoint is kept."""
 
 log = logging.getLogger(__name__)
 
@@ -70,17 +80,74 @@ class OnlineTrainer:
             td = TensorDict({"observation": next_obs}, batch_size=next_obs.shape[:1])
             return self.x.policy(td)["action"]
 
-    def run(self) -> EpisodeLog:
+    # -- checkpoints ------------------------------------------------------------------------
+    def state_dict(self, collector, episodes_done, pending) -> dict:
+        """Everything that determines the rest of the job (CPU: bit-identical continuation)."""
+        base = self.x.env.base_env
+        return {
+            "episodes_done": episodes_done.clone(),
+            "pending": None if pending is None else {k: v.clone() for k, v in pending.items()},
+            "episode_log": [tuple(t.clone() for t in c) for c in self.episode_log._chunks],
+            "carrier": collector._carrier.clone(),
+            "env_buffers": {k: v.clone() for k, v in base.named_buffers()},
+            "env_rngs": {k: g.get_state() for k, g in env_generators(base).items()},
+            "torch_rng": torch.get_rng_state(),
+            "loss": self.x.loss.state_dict(),
+            "policy": self.x.policy.state_dict(),
+            "optimizer": self.x.optimizer.state_dict(),
+            "stats": {"env_steps": self.stats.env_steps, "iterations": self.stats.iterations,
+                      "wall_s": self.stats.wall_s + time.perf_counter() - self._t0},
+        }
+
+    def _restore(self, state: dict, collector):
+        base = self.x.env.base_env
+        self.x.loss.load_state_dict(state["loss"])
+        self.x.policy.load_state_dict(state["policy"])
+        self.x.optimizer.load_state_dict(state["optimizer"])
+        for k, v in state["env_buffers"].items():
+            if "." not in k:  # the env's own buffers (its state); nested ones are constants
+                getattr(base, k).copy_(v)
+        for k, g in env_generators(base).items():
+            g.set_state(state["env_rngs"][k])
+        collector._carrier.update(state["carrier"])
+        self.episode_log._chunks = list(state["episode_log"])
+        self.episode_log.num_rows = sum(c[0].numel() for c in self.episode_log._chunks)
+        self.stats.env_steps = state["stats"]["env_steps"]
+        self.stats.iterations = state["stats"]["iterations"]
+        self._wall_before = state["stats"]["wall_s"]
+        # last: building the collector above may have drawn from the global RNG
+        torch.set_rng_state(state["torch_rng"])
+        return state["episodes_done"].clone(), state["pending"]
+
+    def run(self, checkpointer: Checkpointer | None = None, resume: dict | None = None) -> EpisodeLog:
+        """Trains until every run has its episodes; returns the episode log.
+
+        With a ``checkpointer``, writes a checkpoint every ``interval_s`` seconds, at the end, and
+        on SIGINT (then raises :class:`Interrupted`). ``resume`` is a loaded checkpoint to
+        continue from.
+        """
         x, k, n = self.x, self.k, self.n_envs
+        self._t0 = time.perf_counter()
+        self._wall_before = 0.0
         collector = Collector(x.env, x.policy, frames_per_batch=n * k, total_frames=-1)
         episodes_done = torch.zeros(n, dtype=torch.long)
         budget = self.episodes
         pending = None  # the last transition of the previous batch, waiting for its a'
+        if resume is not None:
+            episodes_done, pending = self._restore(resume, collector)
+        interrupted = []
+        previous_handler = None
+        if checkpointer is not None:
+            try:
+                previous_handler = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
+            except ValueError:  # not the main thread: no SIGINT handling
+                previous_handler = None
         bar = None
         if self.progress:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=n * budget, unit="ep", desc="episodes", smoothing=0.05, mininterval=2.0)
+            bar = tqdm(total=n * budget, initial=int(episodes_done.clamp(max=budget).sum()), unit="ep",
+                       desc="episodes", smoothing=0.05, mininterval=2.0)
         shaped = "env_reward" in x.env.reward_keys
         window_steps: list[torch.Tensor] = []
         t0 = t_log = time.perf_counter()
@@ -130,14 +197,30 @@ class OnlineTrainer:
                     if bool(pending["learn"].any()):
                         self._update(pending, pending["action"])
                     break
+                if checkpointer is not None and (interrupted or checkpointer.due()):
+                    checkpointer.save(self.state_dict(collector, episodes_done, pending))
+                    if interrupted:
+                        raise Interrupted(f"interrupted after {self.stats.env_steps} env steps; checkpoint in "
+                                          f"{checkpointer.path}")
         finally:
+            if previous_handler is not None:
+                signal.signal(signal.SIGINT, previous_handler)
             collector.shutdown()
             if bar is not None:
                 bar.close()
-        self.stats.wall_s = time.perf_counter() - t0
+        self.stats.wall_s = self._wall_before + time.perf_counter() - t0
         return self.episode_log
 
+    def _check_finite(self, name: str, value: torch.Tensor, learn: torch.Tensor) -> None:
+        bad = ~torch.isfinite(value) & learn
+        if bool(bad.any()):
+            run, t = (int(i) for i in torch.nonzero(bad)[0])
+            step = self.stats.env_steps // self.n_envs + t
+            raise NonFiniteError(f"non-finite {name} ({value[run, t].item()}) at step {step} of run {run}; "
+                                 "the last good checkpoint is kept")
+
     def _update(self, steps: dict, next_action: torch.Tensor) -> None:
+        self._check_finite("reward", steps["reward"], steps["learn"])
         truncated = steps["truncated"]
         if bool(truncated.any()):
             next_action = next_action.clone()
@@ -160,10 +243,12 @@ class OnlineTrainer:
             batch_size=shape,
         )
         out = self.x.loss(td)
+        self._check_finite("td_error", out["td_error"].reshape(shape), steps["learn"])  # before the step
         self.x.optimizer.zero_grad(set_to_none=True)
         sum(v for key, v in out.items() if key.startswith("loss_")).backward()
         self.x.optimizer.step()
         learned = steps["learn"]
+
         self.stats.td_error_sum += float(out["td_error"][learned].sum())
         self.stats.td_error_count += int(learned.sum())
 

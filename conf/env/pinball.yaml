@@ -1,0 +1,23 @@
+# Pinball (Konidaris & Barto 2009) on the paper's "simple" map; actor-critic on a Fourier basis.
+#   python -m srs_torchrl.train env=pinball shaping=hsrs
+#   python -m srs_torchrl.train env=pinball env.map=hard shaping=none     # or env.map=path/to/my_map.cfg
+defaults:
+  - pinball_schema
+  - _self_
+
+name: pinball
+map: simple             # simple (the paper's) | hard | medium | box | empty | a .cfg path in the usual format
+noise: 0.1              # probability of executing a uniformly random action instead
+reward_mode: paper      # paper: -1 no force, -5 force, +10000 at the target | goal_only: the authors' (only +10000)
+max_steps: 10000        # episode cap (a truncation: learners bootstrap through it)
+episodes: 250           # the paper's budget; the root `episodes` defaults to it (episodes=20 overrides)
+eta: 100.0              # HSRS/RSRS eta (paper: grid 10, 100, 1000, 10000 -> 100)
+nrs_eta: 100.0          # NRS eta (paper: 100)
+achiever:
+  kind: radius          # a subgoal is a circle: achieved when the ball centre is strictly inside
+  radius: null          # null = the subgoal file's radius column (0.04, the target's radius)
+  indices: [0, 1]       # compare (x, y) only, at any velocity
+metrics:
+  thresholds: [3000, 2000, 1000, 500]  # the paper's time-to-threshold steps
+  smoothing: 10         # after a 10-episode simple moving average
+  asymptotic_window: 50 # last 50 episodes (201-250): the paper sees learning asymptotic by episode 200

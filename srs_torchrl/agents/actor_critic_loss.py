@@ -1,0 +1,171 @@
+"""``ActorCriticLoss``: one-step actor-critic with linear heads as a TorchRL loss module."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from tensordict.utils import NestedKey
+from torchrl.modules import ProbabilisticActor
+from torchrl.objectives import LossModule
+from torchrl.objectives.utils import ValueEstimators
+
+__all__ = ["AC_VARIANTS", "ActorCriticLoss"]
+
+#: ``paper``: the critic is ``Q(s, a)`` learned by SARSA on the executed next action, and the
+#: actor's policy gradient is weighted by ``Q(s, a)`` (the paper's pinball learner, as in the
+#: authors' code). ``advantage``: the critic is ``V(s)`` and the actor is weighted by the TD
+#: error ``r + gamma V(s') - V(s)`` (the standard one-step actor-critic).
+AC_VARIANTS = ("paper", "advantage")
+
+
+class ActorCriticLoss(LossModule):
+    """One-step actor-critic losses, summed over runs (and any other batch dims).
+
+    With ``k_i = 1`` (or ``1 / ||phi(s_i)||_2`` when ``normalize_step``, the authors' step size)
+    and ``d_i`` the TD error, the losses are::
+
+        loss_critic = 0.5 * sum_i k_i d_i^2                 (target detached)
+        loss_actor  = -sum_i k_i G_i log pi(a_i | s_i)      (G_i detached)
+
+    ``paper``: ``d = r + gamma Q(s', a') - Q(s, a)`` with ``a'`` the executed next action, and
+    ``G = Q(s, a)``. ``advantage``: ``d = r + gamma V(s') - V(s)`` and ``G = d``. Only
+    ``terminated`` stops the bootstrap (a truncation is not a termination). For linear heads
+    over features ``phi``, one plain SGD step with step sizes ``alpha_w``, ``alpha_theta`` on
+    ``loss_critic + loss_actor`` is exactly the textbook update of every run at once::
+
+        w_a     += alpha_w     k d phi(s)                       (paper: the column of a)
+        theta_b += alpha_theta k G (1[b = a] - pi(b | s)) phi(s)  for every action b
+
+    computed from the parameters before the step (so the actor's ``Q(s, a)`` is the critic
+    before its update, as in the authors' code, which updated the actor first).
+
+    Args:
+        actor_network: a ``ProbabilisticActor`` over a categorical distribution (e.g.
+            :func:`~srs_torchrl.agents.linear.softmax_actor`).
+        critic_network: a module writing ``action_value`` ``[..., A]`` (``paper``) or
+            ``state_value`` ``[..., 1]`` (``advantage``), and ``features`` (for
+            ``normalize_step``), e.g. :func:`~srs_torchrl.agents.linear.linear_critic`.
+        variant: one of :data:`AC_VARIANTS`.
+        normalize_step: divide each transition's step by ``||phi(s)||_2`` (the authors' code).
+
+    Examples:
+        >>> from srs_torchrl.agents import FourierBasis, LinearHead, linear_critic, softmax_actor
+        >>> basis = FourierBasis([0.0], [1.0], order=1)
+        >>> actor = softmax_actor(basis, LinearHead(1, 2, 3))
+        >>> critic = linear_critic(basis, LinearHead(1, 2, 3))
+        >>> loss = ActorCriticLoss(actor, critic)
+        >>> loss.make_value_estimator(gamma=0.99)
+        >>> td = TensorDict({"observation": torch.zeros(1, 1), "action": torch.tensor([1]),
+        ...     "next": {"observation": torch.ones(1, 1), "action": torch.tensor([0]),
+        ...              "reward": torch.ones(1, 1), "terminated": torch.ones(1, 1, dtype=torch.bool)}}, [1])
+        >>> out = loss(td)
+        >>> out["loss_critic"].item(), out["loss_actor"].item()
+        (0.5, -0.0)
+    """
+
+    @dataclass
+    class _AcceptedKeys:
+        """Tensordict keys read or written by the loss; change them with ``set_keys``.
+
+        Attributes:
+            observation: state entry (and ``("next", observation)``), the modules' input.
+            action: action entry; the executed next action is read at ``("next", action)``.
+            reward: reward entry under ``"next"``.
+            terminated: termination entry under ``"next"``.
+            action_value: the critic's ``Q(s, .)`` output (``paper``).
+            value: the critic's ``V(s)`` output (``advantage``).
+            features: the critic's feature output (its norm scales the step with ``normalize_step``).
+            priority: where the absolute TD error is written.
+            mask: optional bool entry; transitions where it is False do not contribute.
+        """
+
+        observation: NestedKey = "observation"
+        action: NestedKey = "action"
+        reward: NestedKey = "reward"
+        terminated: NestedKey = "terminated"
+        action_value: NestedKey = "action_value"
+        value: NestedKey = "state_value"
+        features: NestedKey = "features"
+        priority: NestedKey = "td_error"
+        mask: NestedKey = "learn_mask"
+
+    tensor_keys: _AcceptedKeys
+    default_keys = _AcceptedKeys
+    default_value_estimator = ValueEstimators.TD0
+    actor_network: ProbabilisticActor
+    critic_network: TensorDictModuleBase
+
+    def __init__(self, actor_network: ProbabilisticActor, critic_network: TensorDictModuleBase,
+                 variant: str = "paper", normalize_step: bool = False):
+        super().__init__()
+        if variant not in AC_VARIANTS:
+            raise ValueError(f"variant={variant!r}: expected one of {AC_VARIANTS}")
+        self.actor_network = actor_network
+        self.critic_network = critic_network
+        self.variant = variant
+        self.normalize_step = bool(normalize_step)
+        self.gamma = 0.99
+
+    def _forward_value_estimator_keys(self, **kwargs) -> None:
+        pass
+
+    def make_value_estimator(self, value_type: ValueEstimators = None, **hyperparams) -> None:
+        """Sets the one-step (TD(0)) target's discount: ``make_value_estimator(gamma=0.99)``."""
+        value_type = self.default_value_estimator if value_type is None else value_type
+        if value_type != ValueEstimators.TD0:
+            raise NotImplementedError(f"ActorCriticLoss supports the TD(0) target only, got {value_type}")
+        gamma = float(hyperparams.get("gamma", self.gamma))
+        if not 0.0 <= gamma <= 1.0:
+            raise ValueError(f"gamma={gamma} must be in [0, 1]")
+        self.gamma = gamma
+
+    def _value(self, td: TensorDictBase, action: torch.Tensor | None) -> torch.Tensor:
+        """The critic's value of ``td`` (run in place): ``Q(s, action)`` or ``V(s)``, shaped like the batch."""
+        self.critic_network(td)
+        if self.variant == "paper":
+            if action is None:
+                raise KeyError("variant='paper' needs the executed next action at ('next', action)")
+            q = td.get(self.tensor_keys.action_value)
+            return q.gather(-1, action.long().unsqueeze(-1)).squeeze(-1)
+        return td.get(self.tensor_keys.value).reshape(td.batch_size)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        keys = self.tensor_keys
+        action = tensordict.get(keys.action).long()
+        batch = action.shape
+        nxt = tensordict.get("next")
+        cur = TensorDict({keys.observation: tensordict.get(keys.observation)}, batch_size=batch)
+        value = self._value(cur, action)
+        with torch.no_grad():
+            nxt_td = TensorDict({keys.observation: nxt.get(keys.observation)}, batch_size=batch)
+            next_action = nxt.get(keys.action, None) if self.variant == "paper" else None
+            v_next = self._value(nxt_td, next_action)
+            reward = nxt.get(keys.reward).reshape(batch).to(value.dtype)
+            terminated = nxt.get(keys.terminated).reshape(batch)
+            target = reward + self.gamma * torch.where(terminated, torch.zeros_like(v_next), v_next)
+        td_error = target - value
+        dist = self.actor_network.get_dist(cur)
+        log_prob = dist.log_prob(action)
+        signal = (value if self.variant == "paper" else td_error).detach()
+        weight = torch.ones_like(td_error)
+        if self.normalize_step:
+            norm = cur.get(keys.features).detach().to(value.dtype).norm(dim=-1)
+            weight = 1.0 / norm.clamp_min(torch.finfo(value.dtype).tiny)
+        mask = tensordict.get(keys.mask, None)
+        if mask is not None:
+            weight = torch.where(mask.reshape(batch), weight, torch.zeros_like(weight))
+        loss_critic = 0.5 * (weight * td_error**2).sum()
+        loss_actor = -(weight * signal * log_prob).sum()
+        td_abs = (td_error.detach() * (weight != 0)).abs()
+        return TensorDict(
+            {
+                "loss_actor": loss_actor,
+                "loss_critic": loss_critic,
+                "td_error": td_abs,
+                "target_value": target.detach(),
+                "entropy": dist.entropy().detach().mean(),
+            },
+            batch_size=[],
+        )

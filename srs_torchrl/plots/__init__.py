@@ -1,0 +1,1 @@
+"""Figures (matplotlib, Agg backend). Import the submodules; the package core never imports this."""

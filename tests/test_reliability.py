@@ -1,0 +1,105 @@
+"""Checkpoints and resume (SIGKILL, SIGINT), no overwriting, clear errors, the NaN stop."""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+JOB = ["runs=1", "episodes=20", "env.max_steps=100", "progress=false", "logger=none"]
+
+
+def cmd(*args):
+    return [sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", *args]
+
+
+def train(*args):
+    return subprocess.run(cmd(*args), capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    job = tmp_path_factory.mktemp("ref") / "job"
+    r = train(*JOB, f"hydra.run.dir={job}")
+    assert r.returncode == 0, r.stderr[-2000:]
+    return job
+
+
+def start_and_stop(job: Path, sig) -> subprocess.Popen:
+    p = subprocess.Popen(cmd(*JOB, "checkpoint_interval_s=0.2", f"hydra.run.dir={job}"),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not (job / "ckpt" / "last.pt").exists():
+        assert p.poll() is None, p.communicate()[1][-2000:]
+        assert time.time() < deadline
+        time.sleep(0.1)
+    time.sleep(0.5)  # some way into the job, between checkpoints
+    p.send_signal(sig)
+    p.wait(timeout=120)
+    return p
+
+
+def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):
+    job = tmp_path / "job"
+    p = start_and_stop(job, signal.SIGKILL)
+    assert p.returncode == -signal.SIGKILL
+    assert not (job / "episodes.csv").exists()
+    r = train(*JOB, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (job / "episodes.csv").read_bytes() == (reference / "episodes.csv").read_bytes()
+
+
+def test_sigint_writes_checkpoint_and_partial_summary_then_resumes(reference, tmp_path):
+    job = tmp_path / "job"
+    p = start_and_stop(job, signal.SIGINT)
+    assert p.returncode == 130, p.stderr.read()[-2000:] if p.stderr else ""
+    partial = json.loads((job / "summary_partial.json").read_text())
+    assert partial["partial"] and len(partial["episodes_finished_per_run"]) == 10
+    assert (job / "episodes.csv.partial").exists() and not (job / "summary.json").exists()
+    r = train(*JOB, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (job / "episodes.csv").read_bytes() == (reference / "episodes.csv").read_bytes()
+    assert not (job / "summary_partial.json").exists()
+
+
+def test_resume_refuses_another_config_and_non_job_dirs(reference, tmp_path):
+    job = tmp_path / "job"
+    start_and_stop(job, signal.SIGKILL)
+    before = sorted(p.name for p in job.iterdir())
+    r = train(*JOB, "seed=5", f"resume={job}", f"hydra.run.dir={tmp_path / 'x'}")
+    assert r.returncode == 2 and "belongs to another config" in r.stderr and "seed" in r.stderr
+    assert sorted(p.name for p in job.iterdir()) == before
+    r = train(*JOB, f"resume={tmp_path}", f"hydra.run.dir={tmp_path / 'y'}")
+    assert r.returncode == 2 and "not a job directory" in r.stderr
+
+
+def test_a_finished_job_is_never_overwritten(reference):
+    before = (reference / "episodes.csv").read_bytes()
+    r = train(*JOB, f"hydra.run.dir={reference}")
+    assert r.returncode == 2 and "refusing to overwrite" in r.stderr
+    assert (reference / "episodes.csv").read_bytes() == before
+
+
+@pytest.mark.parametrize(
+    "override,match",
+    [("shaping.eta=-1", "shaping.eta=-1"), ("agent.lr=nan", "agent.lr=nan"), ("agent.lr=-0.1", "agent.lr=-0.1"),
+     ("env.metrics.thresholds=[500,-3]", "env.metrics.thresholds"), ("env.metrics.thresholds=[]", "thresholds")],
+)
+def test_bad_values_fail_before_training(tmp_path, override, match):
+    job = tmp_path / "job"
+    r = train(*JOB, override, f"hydra.run.dir={job}")
+    assert r.returncode == 2 and match in r.stderr
+    assert not (job / "config.yaml").exists()
+
+
+def test_non_finite_values_stop_loudly(tmp_path):
+    job = tmp_path / "job"
+    r = train("runs=1", "episodes=50", "env.max_steps=200", "progress=false", "logger=none", "agent.lr=1e30",
+              "shaping.eta=1e30", "checkpoint_interval_s=0", f"hydra.run.dir={job}")
+    assert r.returncode == 2
+    assert "non-finite td_error" in r.stderr and "of run" in r.stderr and "at step" in r.stderr
+    assert (job / "ckpt" / "last.pt").exists()  # the last good checkpoint is kept
