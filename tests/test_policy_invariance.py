@@ -54,3 +54,18 @@ def test_never_zeroed_terminal_potential_breaks_invariance_for_large_eta(fourroo
     a0, _ = greedy(value_iteration(plain, GAMMA), plain.terminal)
     a1, _ = greedy(value_iteration(authors, GAMMA), authors.terminal)
     assert not torch.equal(a0, a1)
+
+
+def test_padding_is_not_a_subgoal(fourrooms):
+    P, reward, terminal = fourrooms
+    padded = SubgoalSeries.ordered([[5], [7, 9]])
+    row0 = SubgoalSeries(padded.centres[:1], padded.successors[:1], padded.labels[:1])
+    m = product_mdp(P, reward, terminal, row0, eta=1.0, gamma=GAMMA, potential="naive")
+    assert m.potential[0].item() == 0.0  # state 0 (the padding's centre) is no subgoal
+
+
+def test_uneven_partial_orders_are_refused(fourrooms):
+    P, reward, terminal = fourrooms
+    dag = SubgoalSeries.partial_order([[1], [2], [11]], edges=[(0, 1), (1, 2), (0, 2)])
+    with pytest.raises(ValueError, match="paths of different lengths"):
+        product_mdp(P, reward, terminal, dag, eta=1.0, gamma=GAMMA)

@@ -46,6 +46,10 @@ def product_mdp(
         potential: ``counter`` (eta * subgoals achieved) or ``naive`` (eta on subgoal states).
         terminal_potential: ``zero`` or ``authors`` (never zeroed), as in ``SubgoalShaping``.
 
+    The start state's potential follows the product state (for ``naive`` it is ``eta`` when the
+    start is a subgoal), where ``SubgoalShaping`` starts every episode at ``Phi = 0`` (an empty
+    history); this shifts values at the start, never the greedy policy.
+
     Examples:
         >>> P = torch.zeros(2, 1, 2, dtype=torch.float64); P[:, 0, 1] = 1
         >>> m = product_mdp(P, torch.tensor([0.0, 1.0]), torch.tensor([False, True]), None, 0.0, 0.9)
@@ -64,6 +68,8 @@ def product_mdp(
         K = series.num_subgoals
         succ = series.successors[0]
         centres = series.centres[0, :, 0].round().long()
+        # Padding slots (a shorter series in a padded batch) are no subgoals: never hit.
+        centres = torch.where(series.valid[0], centres, torch.full_like(centres, -1))
         depth = _depths(succ)
     nodes = K + 1
     X = S * nodes
@@ -102,15 +108,28 @@ def product_mdp(
 
 
 def _depths(succ: torch.Tensor) -> torch.Tensor:
-    """Subgoals on the path to each node; a DAG node reachable by paths of different lengths
-    takes the longest (the counter itself counts the path actually taken)."""
+    """Subgoals on the path to each node.
+
+    The counter counts the path actually taken, so (state, node) is a Markov state only when
+    every path to a node has the same length; other partial orders are refused.
+    """
     nodes = succ.shape[0]
-    depth = torch.zeros(nodes)
+    longest = torch.zeros(nodes)
+    shortest = torch.full((nodes,), float("inf"))
+    shortest[0] = 0.0
     for _ in range(nodes):
         for i in range(nodes):
             for j in torch.nonzero(succ[i]).flatten().tolist():
-                depth[j] = max(depth[j], depth[i] + 1)
-    return depth
+                longest[j] = max(longest[j], longest[i] + 1)
+                shortest[j] = min(shortest[j], shortest[i] + 1)
+    reachable = torch.isfinite(shortest)
+    uneven = reachable & (shortest != longest)
+    if uneven.any():
+        bad = (torch.nonzero(uneven).flatten() - 1).tolist()
+        raise ValueError(f"subgoals {bad} are reachable by paths of different lengths: the MDP over "
+                         "(state, node) cannot carry the count; product_mdp supports such orders only "
+                         "with equal path lengths")
+    return longest
 
 
 def value_iteration(mdp: ProductMDP, gamma: float, tol: float = 1e-12, max_iter: int = 100_000) -> torch.Tensor:
