@@ -2,15 +2,20 @@
 # line (`runs=10 episodes=200 shaping.eta=0.1 env.max_steps=500`), every group by name.
 defaults:
   - train_schema          # the TrainConfig dataclass: unknown keys and wrong types fail here
-  - env: fourrooms        # the domain and its paper settings: fourrooms | pinball
-  - agent: ${env}         # the domain's learner from the paper (fourrooms -> sarsa, pinball -> actor_critic)
+  - env: fourrooms        # the domain and its paper settings: fourrooms | pinball | pickplace (| fetchreach)
+  - agent: ${env}         # the domain's learner (fourrooms -> sarsa, pinball -> actor_critic, pickplace -> ddpg)
   - shaping: hsrs         # none | hsrs | rsrs | nrs
   - logger: tensorboard   # tensorboard | none
   - experiment: null      # presets that change several groups: fourrooms_authors, pinball_authors
   - _self_
 
-runs: 100          # independent runs per subgoal series (10 human series x 100 = 1000 envs)
-episodes: ${env.episodes}  # episodes each run learns for: the domain's budget (fourrooms 1000, pinball 250)
+# Independent runs per subgoal series (four-rooms: 10 human series x 100 = 1000 envs); a domain
+# may set its own (pickplace: env.runs = 10, the paper's 10 learnings).
+runs: ${oc.select:env.runs,100}
+# The budget is the domain's own: episodes (fourrooms 1000, pinball 250) or epochs (pickplace 200);
+# the one a domain does not count is null (episodes=200 or epochs=20 override).
+episodes: ${oc.select:env.episodes,null}  # episodes each run learns for (episode-budget domains)
+epochs: ${oc.select:env.epochs,null}      # epochs each run learns for (pickplace: Baselines' epochs of cycles)
 seed: 0
 device: cpu
 threads: 1         # torch threads: the batched tabular ops are tiny, and extra threads only contend

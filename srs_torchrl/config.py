@@ -65,6 +65,30 @@ class PinballEnvConfig:
 
 
 @dataclass
+class PickPlaceEnvConfig:
+    """A gymnasium-robotics Fetch task made single-goal (``env=pickplace``; ``env=fetchreach``)."""
+
+    name: str = "pickplace"
+    gym_id: str = "FetchPickAndPlace-v4"  # the gymnasium-robotics task
+    runs: int = 10  # the paper's 10 learnings per method (the root `runs` defaults to it)
+    workers: int = 10  # env workers per run (the paper: ten workers)
+    parallel: bool = True  # ParallelEnv (one process per env) | SerialEnv (this process)
+    mp_start_method: Optional[str] = None  # ParallelEnv's start method; null = torchrl's default (spawn)
+    max_steps: int = 50  # episode length (a truncation; the task never terminates)
+    epochs: int = 200  # the paper's epoch budget of this domain (the root `epochs` defaults to it)
+    fix_goal: bool = True  # one goal per run (single-goal task)
+    fix_object: bool = True  # one object start per run
+    eta: float = 1.0  # HSRS/RSRS eta (paper: 1)
+    nrs_eta: float = 1.0  # NRS eta (paper: 1)
+    srs_potential: str = "learned"  # the potential of shaping=hsrs/rsrs in this domain (paper: learned)
+    subgoal_margin: Optional[float] = None  # null = the subgoal file's half-widths; a number replaces them all
+    range_episodes: int = 20  # random-action episodes measuring the observation's range (random subgoals)
+    metrics: MetricsConfig = field(
+        default_factory=lambda: MetricsConfig(thresholds=[0.2, 0.4, 0.6, 0.8], smoothing=1, asymptotic_window=11)
+    )
+
+
+@dataclass
 class SARSAConfig:
     name: str = "sarsa"
     lr: float = 0.01  # paper text; the authors' code used 0.25
@@ -88,17 +112,46 @@ class ActorCriticConfig:
 
 
 @dataclass
+class DDPGConfig:
+    """DDPG with the defaults of OpenAI Baselines' ``her`` (``DEFAULT_PARAMS``, no hindsight replay)."""
+
+    name: str = "ddpg"
+    gamma: float = 0.98  # her: 1 - 1 / T, T = 50
+    hidden: int = 256  # 'hidden'
+    layers: int = 3  # 'layers'
+    actor_lr: float = 0.001  # 'pi_lr'
+    critic_lr: float = 0.001  # 'Q_lr'
+    polyak: float = 0.95  # 'polyak' (target update once per cycle)
+    action_l2: float = 1.0  # 'action_l2'
+    max_u: float = 1.0  # 'max_u'
+    clip_obs: float = 200.0  # 'clip_obs'
+    norm_eps: float = 0.01  # 'norm_eps'
+    norm_clip: float = 5.0  # 'norm_clip'
+    clip_return: bool = True  # her's clip_return (and clip_pos_returns), shifted by the potential's range
+    noise_eps: float = 0.2  # 'noise_eps'
+    random_eps: float = 0.3  # 'random_eps'
+    buffer_size: int = 1000000  # 'buffer_size' (transitions per run)
+    batch_size: int = 256  # 'batch_size' (per run)
+    cycles: int = 50  # 'n_cycles' per epoch
+    rollouts_per_cycle: int = 2  # 'rollout_batch_size': episodes of every env worker per cycle
+    batches: int = 40  # 'n_batches' per cycle
+    test_rollouts: int = 10  # 'n_test_rollouts': greedy episodes of every env worker per epoch
+
+
+@dataclass
 class ShapingConfig:
     """``none`` is the base learner; ``hsrs``/``rsrs``/``nrs`` the paper's shaping methods."""
 
     name: str = "none"
-    potential: str = "none"  # none | counter (SRS) | naive (NRS)
+    potential: str = "none"  # none | counter (SRS) | naive (NRS) | learned (eta * V(abstract state), learned online)
     subgoals: str = "human"  # human | random (the paper's files) | generate (fresh random) | path.csv
     eta: float = 0.0
     terminal_potential: str = "zero"  # zero (Phi(terminal) = 0) | authors (never zeroed)
     generate_series: int = 10  # subgoals=generate: how many random series
     generate_length: int = 2  # subgoals=generate: subgoals per series
     generate_seed: Optional[int] = None  # null = the job's seed
+    learned_lr: float = 0.1  # potential=learned: step size of its SMDP TD update
+    learned_init: float = 0.0  # potential=learned: initial value of every abstract state
 
 
 @dataclass
@@ -114,7 +167,10 @@ class TrainConfig:
     shaping: ShapingConfig = MISSING
     logger: LoggerConfig = MISSING
     runs: int = 100  # independent runs per subgoal series (the base learner: runs in total)
-    episodes: int = 1000  # episodes each run learns for (config.yaml: ${env.episodes}, the domain's budget)
+    # The budget: episode-budget domains (fourrooms, pinball) count `episodes`, epoch-budget ones
+    # (pickplace) count `epochs`; config.yaml defaults each to the env's own, null where it has none.
+    episodes: Optional[int] = None  # episodes each run learns for (config.yaml: ${env.episodes})
+    epochs: Optional[int] = None  # epochs each run learns for (config.yaml: ${env.epochs})
     seed: int = 0
     device: str = "cpu"
     threads: int = 1  # torch intra-op threads; small batched ops run fastest on one
@@ -130,7 +186,9 @@ def register_configs() -> None:
     cs.store(name="train_schema", node=TrainConfig)
     cs.store(group="env", name="fourrooms_schema", node=FourRoomsEnvConfig)
     cs.store(group="env", name="pinball_schema", node=PinballEnvConfig)
+    cs.store(group="env", name="pickplace_schema", node=PickPlaceEnvConfig)
     cs.store(group="agent", name="sarsa_schema", node=SARSAConfig)
     cs.store(group="agent", name="actor_critic_schema", node=ActorCriticConfig)
+    cs.store(group="agent", name="ddpg_schema", node=DDPGConfig)
     cs.store(group="shaping", name="shaping_schema", node=ShapingConfig)
     cs.store(group="logger", name="logger_schema", node=LoggerConfig)

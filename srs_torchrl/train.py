@@ -3,6 +3,7 @@
     python -m srs_torchrl.train                                  # the paper's four-rooms HSRS job
     python -m srs_torchrl.train shaping=none runs=10 episodes=200
     python -m srs_torchrl.train -m shaping=none,hsrs,rsrs,nrs    # the method comparison
+    python -m srs_torchrl.train env=pickplace shaping=hsrs       # pick-and-place: DDPG, 10 runs x 200 epochs
 """
 from __future__ import annotations
 
@@ -122,7 +123,7 @@ def job_directory(cfg: DictConfig) -> Path:
 
     if cfg.resume is None:
         out = Path(cfg.output_dir)
-        if any((out / name).exists() for name in ("summary.json", "episodes.csv", "ckpt")):
+        if any((out / name).exists() for name in ("summary.json", "episodes.csv", "epochs.csv", "ckpt")):
             raise ValueError(f"{out} already holds a job: refusing to overwrite it (resume={out} continues it)")
         return out
     out = Path(cfg.resume)
@@ -164,6 +165,10 @@ def write_partial(trainer: OnlineTrainer, experiment, cfg: DictConfig, out: Path
 def run(cfg: DictConfig) -> dict:
     """Trains one job and writes its outputs into its job directory; returns the summary."""
     check_config(cfg)
+    if cfg.agent.name == "ddpg":  # pickplace: epochs of off-policy learning (run_offpolicy)
+        return run_offpolicy(cfg)
+    if cfg.episodes is None:
+        raise ValueError(f"env={cfg.env.name!r} has no episode budget: give episodes=N")
     out = job_directory(cfg)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
@@ -218,6 +223,69 @@ def run(cfg: DictConfig) -> dict:
     return summary
 
 
+def run_offpolicy(cfg: DictConfig) -> dict:
+    """An epoch-budget job (pickplace: DDPG): writes config.yaml, subgoals.json, epochs.csv,
+    summary.json (over the test success rate per epoch) and tb/ into the job directory."""
+    from srs_torchrl.metrics import summarize_success
+    from srs_torchrl.training.offpolicy import OffPolicyTrainer
+
+    if cfg.episodes is not None:
+        raise ValueError(f"env={cfg.env.name!r} counts epochs, not episodes: give epochs=N "
+                         f"(got episodes={cfg.episodes})")
+    if cfg.epochs is None or cfg.epochs < 1:
+        raise ValueError(f"epochs={cfg.epochs}: expected an integer >= 1")
+    if cfg.resume is not None:
+        raise ValueError(f"resume is not available for env={cfg.env.name!r} (no checkpoints of the replay buffer)")
+    out = job_directory(cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)  # networks' initialisation and exploration noise; the envs have their own
+    x = build_experiment(cfg)
+    try:
+        (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        if x.subgoals is not None:
+            (out / "subgoals.json").write_text(json.dumps(x.subgoals, indent=1))
+        meta = {"seed": cfg.seed, "git_commit": git_commit(), "n_envs": x.env.batch_size.numel(), "runs": x.runs,
+                "workers": x.workers, "torch": torch.__version__}
+        logger = make_logger(cfg, out)
+        ag = cfg.agent
+        trainer = OffPolicyTrainer(x, cfg.epochs, ag.cycles, ag.rollouts_per_cycle, ag.batches, ag.test_rollouts,
+                                   logger, cfg.progress)
+        epoch_log = trainer.run()
+    finally:
+        x.env.close()
+    epoch_log.write_csv(out / "epochs.csv")
+    measured = "test_success_rate" if ag.test_rollouts > 0 else "success_rate"
+    rates = epoch_log.matrix(measured, x.runs, cfg.epochs)
+    m = cfg.env.metrics
+    summary = summarize_success(rates, x.series_labels, list(m.thresholds), m.asymptotic_window)
+    st = trainer.stats
+    summary.update(
+        method=cfg.shaping.name, env=cfg.env.name, measured=measured, env_steps=st.env_steps,
+        train_env_steps_per_run=st.train_env_steps // x.runs, gradient_steps=st.gradient_steps, wall_s=st.wall_s,
+        steps_per_second=st.env_steps / max(st.wall_s, 1e-9),
+        time_s={"rollouts": st.rollout_s, "learning": st.learn_s, "tests": st.test_s},
+        subgoals_per_episode=epoch_log.matrix("subgoals", x.runs, cfg.epochs).mean(0).tolist(),
+        success_rate_curve=rates.mean(0).tolist(), **meta,
+    )
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    if logger is not None:
+        for e in range(rates.shape[1]):
+            logger.log_scalar(f"curves/{measured}_mean", rates[:, e].mean().item(), step=e + 1)
+        metrics = {"hparam/asymptotic_success_rate": summary["asymptotic_success_rate"]["mean"]}
+        for thr, v in summary["time_to_threshold"].items():
+            metrics[f"hparam/time_to_threshold_{thr}"] = float("nan") if v["mean"] is None else v["mean"]
+        logger.experiment.add_hparams(flat_hparams(cfg), metrics, run_name=".")
+        logger.experiment.flush()
+    ttt = ", ".join(f"{k}: {v['mean'] if v['mean'] is None else round(v['mean'], 2)} "
+                    f"({v['never_reached']} never)" for k, v in summary["time_to_threshold"].items())
+    log.info("%s/%s: %d runs x %d workers x %d epochs, %d env steps in %.1f s (%.0f steps/s); epochs to a "
+             "%s of %s; asymptotic %.2f (%s); outputs in %s", cfg.env.name, cfg.shaping.name, x.runs, x.workers,
+             cfg.epochs, st.env_steps, st.wall_s, summary["steps_per_second"], measured, ttt,
+             summary["asymptotic_success_rate"]["mean"], summary["asymptotic_window"], out)
+    return summary
+
+
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def main(cfg: DictConfig) -> float:
     try:
@@ -230,7 +298,7 @@ def main(cfg: DictConfig) -> float:
         log.warning("%s", e)
         print(f"interrupted: {e}", file=sys.stderr)
         sys.exit(130)
-    return summary["asymptotic_steps"]["mean"]
+    return summary["asymptotic_steps" if "asymptotic_steps" in summary else "asymptotic_success_rate"]["mean"]
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
-"""Potentials over the subgoal history: the counter (SRS) and the naive one (NRS)."""
+"""Potentials over the subgoal history: the counter (SRS) and the naive one (NRS); the learned
+one is in ``learned_potential``."""
 from __future__ import annotations
 
 import math
@@ -17,11 +18,26 @@ class Potential(nn.Module):
     subgoal of the series (order ignored).
     """
 
+    #: False for a potential that changes while the agent learns (the learned one): shaping
+    #: stored in a replay buffer must then be recomputed from the stored abstract states.
+    stationary = True
+
     def __init__(self, eta: float):
         super().__init__()
         if not math.isfinite(eta) or eta < 0:
             raise ValueError(f"eta={eta} must be finite and >= 0")
         self.eta = float(eta)
+
+    def observe(self, reward, node, next_node, terminated, done, gamma: float) -> None:
+        """Called by ``SubgoalShaping`` on every env step with the env's own reward (a learned
+        potential updates itself here); a fixed potential ignores it."""
+
+    def reset_segments(self, reset) -> None:
+        """Called by ``SubgoalShaping`` on resets (``reset``: the ``[n]`` mask, None for all)."""
+
+    def bounds(self, reward_range: tuple[float, float], gamma: float) -> tuple[float, float]:
+        """``(min, max)`` of ``Phi`` (used to keep a learner's return clipping valid under shaping)."""
+        raise NotImplementedError
 
 
 class CounterPotential(Potential):
@@ -32,8 +48,17 @@ class CounterPotential(Potential):
         tensor([[1.]])
     """
 
+    def __init__(self, eta: float, num_subgoals: int | None = None):
+        super().__init__(eta)
+        self.num_subgoals = num_subgoals
+
     def forward(self, count, node, on_subgoal):
         return self.eta * count.to(torch.float32)
+
+    def bounds(self, reward_range, gamma):
+        if self.num_subgoals is None:
+            raise ValueError("CounterPotential.bounds needs num_subgoals")
+        return 0.0, self.eta * self.num_subgoals
 
 
 class NaivePotential(Potential):
@@ -50,11 +75,26 @@ class NaivePotential(Potential):
     def forward(self, count, node, on_subgoal):
         return self.eta * on_subgoal.to(torch.float32)
 
+    def bounds(self, reward_range, gamma):
+        return 0.0, self.eta
 
-def make_potential(kind: str, eta: float) -> Potential:
-    """Builds a potential from its config name: ``counter`` or ``naive``."""
+
+def make_potential(kind: str, eta: float, num_subgoals: int | None = None, groups: int = 1, lr: float = 0.1,
+                   init: float = 0.0) -> Potential:
+    """Builds a potential from its config name: ``counter``, ``naive`` or ``learned``.
+
+    ``learned`` (:class:`~srs_torchrl.shaping.learned_potential.LearnedPotential`) needs
+    ``num_subgoals`` (its table has ``num_subgoals + 1`` abstract states), ``groups`` (one
+    table per independent run; envs map to groups run-major), its step size ``lr`` and ``init``.
+    """
     if kind == "counter":
-        return CounterPotential(eta)
+        return CounterPotential(eta, num_subgoals=num_subgoals)
     if kind == "naive":
         return NaivePotential(eta)
-    raise ValueError(f"potential={kind!r}: expected one of 'counter', 'naive'")
+    if kind == "learned":
+        from srs_torchrl.shaping.learned_potential import LearnedPotential
+
+        if num_subgoals is None:
+            raise ValueError("potential='learned' needs num_subgoals")
+        return LearnedPotential(eta, num_subgoals + 1, groups=groups, lr=lr, init=init)
+    raise ValueError(f"potential={kind!r}: expected one of 'counter', 'naive', 'learned'")

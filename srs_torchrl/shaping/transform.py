@@ -26,10 +26,11 @@ class SubgoalShaping(Transform):
     (``subgoal_count``); a step whose next observation achieves a successor of the current node
     advances both (at most one subgoal per step). The potential ``Phi`` is a
     :class:`~srs_torchrl.shaping.potentials.Potential` of them (``counter``: ``eta * count``;
-    ``naive``: ``eta`` on subgoal states). The env's own reward is kept under ``env_reward_key``
-    and ``reward_key`` receives the shaped reward. On termination the potential of the next
-    state is 0 by default (``terminal_potential="zero"``); a truncation keeps it, so learners
-    bootstrap through time limits. All entries are reset to 0 on full and partial resets.
+    ``naive``: ``eta`` on subgoal states; ``learned``: ``eta * V(node)``, trained online through
+    ``Potential.observe`` with the env reward of every step). The env's own reward is kept
+    under ``env_reward_key`` and ``reward_key`` receives the shaped reward. On termination the
+    potential of the next state is 0 by default (``terminal_potential="zero"``); a truncation
+    keeps it, so learners bootstrap through time limits. All entries are reset to 0 on full and partial resets.
 
     Args:
         series: the subgoal series, one per env (``num_series == env batch numel``) or one for
@@ -43,6 +44,7 @@ class SubgoalShaping(Transform):
         env_reward_key: where the unshaped env reward is kept.
         count_key, node_key, potential_key: the entries this transform maintains.
         terminated_key: the termination entry (truncation is not termination).
+        done_key: the done entry (ends an episode: a learned potential closes its segment).
 
     Examples:
         >>> from torchrl.envs import TransformedEnv, StepCounter
@@ -73,6 +75,7 @@ class SubgoalShaping(Transform):
         node_key: NestedKey = "subgoal_node",
         potential_key: NestedKey = "subgoal_potential",
         terminated_key: NestedKey = "terminated",
+        done_key: NestedKey = "done",
     ):
         if not isinstance(series, SubgoalSeries):
             raise ValueError(f"series must be a SubgoalSeries, got {type(series).__name__}")
@@ -94,7 +97,7 @@ class SubgoalShaping(Transform):
         self.terminal_potential = terminal_potential
         self.in_key, self.reward_key, self.env_reward_key = in_key, reward_key, env_reward_key
         self.count_key, self.node_key, self.potential_key = count_key, node_key, potential_key
-        self.terminated_key = terminated_key
+        self.terminated_key, self.done_key = terminated_key, done_key
         self.register_buffer("centres", series.centres.clone())
         self.register_buffer("successors", series.successors.clone())
         self.register_buffer("valid", series.valid.clone())
@@ -140,14 +143,18 @@ class SubgoalShaping(Transform):
         shape = self._state_shape(tensordict_reset.batch_size)
         reset = tensordict.get(self.reset_key, default=None) if tensordict is not None else None
         device = tensordict_reset.device or self.centres.device
-        for key, dtype in ((self.count_key, torch.long), (self.node_key, torch.long),
-                           (self.potential_key, torch.float32)):
+        zeros = torch.zeros(shape, dtype=torch.long, device=device)
+        # Phi of a fresh history: 0 for the counter and naive potentials, eta * V(0) for a learned one.
+        phi0 = self.potential(zeros, zeros, torch.zeros(shape, dtype=torch.bool, device=device)).reshape(shape)
+        for key, dtype, init in ((self.count_key, torch.long, zeros), (self.node_key, torch.long, zeros),
+                                 (self.potential_key, torch.float32, phi0.to(torch.float32))):
             value = None if tensordict is None else tensordict.get(key, default=None)
             if value is None or reset is None:
-                value = torch.zeros(shape, dtype=dtype, device=device)
+                value = init.to(dtype)
             else:
-                value = torch.where(reset.reshape(shape), torch.zeros((), dtype=dtype, device=device), value.reshape(shape))
+                value = torch.where(reset.reshape(shape), init.to(dtype), value.reshape(shape))
             tensordict_reset.set(key, value)
+        self.potential.reset_segments(None if reset is None else reset.reshape(-1))
         return tensordict_reset
 
     def _state_shape(self, batch: torch.Size) -> torch.Size:
@@ -168,6 +175,9 @@ class SubgoalShaping(Transform):
             phi_target = torch.where(terminated, torch.zeros_like(phi_next), phi_next)
         reward = next_tensordict.get(self.reward_key)
         shaping = (self.gamma * phi_target - phi.reshape(shape)).reshape(reward.shape)
+        terminated = next_tensordict.get(self.terminated_key).reshape(shape)
+        done = next_tensordict.get(self.done_key, default=terminated).reshape(shape)
+        self.potential.observe(reward.reshape(shape), node.reshape(shape), new_node, terminated, done, self.gamma)
         next_tensordict.set(self.env_reward_key, reward)
         next_tensordict.set(self.reward_key, reward + shaping.to(reward.dtype))
         next_tensordict.set(self.count_key, new_count)

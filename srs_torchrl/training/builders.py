@@ -55,7 +55,8 @@ def build_base_env(env_cfg: DictConfig, batch_size: int, device: str, seed: int)
                          reward_mode=env_cfg.reward_mode, device=device)
         env.set_seed(seed)
         return env
-    raise ValueError(f"env.name={env_cfg.name!r}: no such domain (available: fourrooms, pinball)")
+    raise ValueError(f"env.name={env_cfg.name!r}: no such domain (available: fourrooms, pinball; "
+                     f"pickplace and fetchreach with agent=ddpg)")
 
 
 def pinball_map(name: str) -> PinballMap:
@@ -132,11 +133,18 @@ def build_series(cfg: DictConfig, probe_env: EnvBase) -> tuple[SubgoalSeries, di
 
 
 def build_experiment(cfg: DictConfig) -> Experiment:
+    """The online experiment of an episode-budget domain; ``agent=ddpg`` (pickplace) builds the
+    off-policy one instead (:func:`srs_torchrl.training.fetch_builders.build_fetch_experiment`)."""
+    if cfg.agent.name == "ddpg":
+        from srs_torchrl.training.fetch_builders import build_fetch_experiment
+
+        return build_fetch_experiment(cfg)
     device = cfg.device
     sh = cfg.shaping
     shaped = sh.potential != "none"
     if sh.name != "none" and not shaped:
-        raise ValueError(f"shaping={sh.name!r} has potential=none: set shaping.potential to counter or naive")
+        raise ValueError(f"shaping={sh.name!r} has potential=none: set shaping.potential to counter, naive or "
+                         f"learned")
     series, labels, extra = None, None, {}
     if shaped:
         probe = build_base_env(cfg.env, 1, "cpu", cfg.seed)
@@ -157,7 +165,10 @@ def build_experiment(cfg: DictConfig) -> Experiment:
         achiever = make_achiever(a.kind, radius=radius, half_widths=a.half_widths, indices=a.indices)
         transforms.append(
             SubgoalShaping(
-                series.to(device), achiever=achiever, potential=make_potential(sh.potential, sh.eta),
+                series.to(device), achiever=achiever,
+                # learned: one value table per env (every env is an independent run here)
+                potential=make_potential(sh.potential, sh.eta, num_subgoals=series.num_subgoals, groups=n_envs,
+                                         lr=sh.learned_lr, init=sh.learned_init),
                 gamma=cfg.agent.gamma, terminal_potential=sh.terminal_potential,
             )
         )

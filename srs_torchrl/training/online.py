@@ -80,6 +80,19 @@ class OnlineTrainer:
             td = TensorDict({"observation": next_obs}, batch_size=next_obs.shape[:1])
             return self.x.policy(td)["action"]
 
+    # -- the learned potential (shaping.potential=learned) ----------------------------------
+    def _learned_potential(self):
+        transforms = getattr(self.x.env, "transform", None)
+        for t in (transforms if transforms is not None else []):
+            pot = getattr(t, "potential", None)
+            if pot is not None and not pot.stationary:
+                return pot
+        return None
+
+    def _learned_potential_state(self) -> dict | None:
+        pot = self._learned_potential()
+        return None if pot is None else {k: v.clone() for k, v in pot.named_buffers()}
+
     # -- checkpoints ------------------------------------------------------------------------
     def state_dict(self, collector, episodes_done, pending) -> dict:
         """Everything that determines the rest of the job (CPU: bit-identical continuation)."""
@@ -95,6 +108,7 @@ class OnlineTrainer:
             "loss": self.x.loss.state_dict(),
             "policy": self.x.policy.state_dict(),
             "optimizer": self.x.optimizer.state_dict(),
+            "learned_potential": self._learned_potential_state(),
             "stats": {"env_steps": self.stats.env_steps, "iterations": self.stats.iterations,
                       "wall_s": self.stats.wall_s + time.perf_counter() - self._t0},
         }
@@ -109,6 +123,10 @@ class OnlineTrainer:
                 getattr(base, k).copy_(v)
         for k, g in env_generators(base).items():
             g.set_state(state["env_rngs"][k])
+        potential = self._learned_potential()
+        if potential is not None and state.get("learned_potential") is not None:
+            for k, v in state["learned_potential"].items():
+                setattr(potential, k, v.clone())  # values and open segments (sized lazily: assigned, not copied)
         collector._carrier.update(state["carrier"])
         self.episode_log._chunks = list(state["episode_log"])
         self.episode_log.num_rows = sum(c[0].numel() for c in self.episode_log._chunks)
@@ -272,6 +290,10 @@ class OnlineTrainer:
         step = self.stats.env_steps
         lg = self.logger
         lg.log_scalar("charts/SPS", sps, step=step)
+        potential = self._learned_potential()
+        if potential is not None:  # its value of every abstract state, averaged over runs
+            for k in range(potential.values.shape[-1]):
+                lg.log_scalar(f"potential/value_node{k}", potential.values[:, k].mean().item(), step=step)
         if self.stats.td_error_count:
             lg.log_scalar("losses/td_error_abs_mean", self.stats.td_error_sum / self.stats.td_error_count, step=step)
             self.stats.td_error_sum, self.stats.td_error_count = 0.0, 0

@@ -1,0 +1,252 @@
+"""Single-goal Fetch tasks (gymnasium-robotics) as TorchRL envs: the paper's pick-and-place domain.
+
+The paper turns the multi-goal ``FetchPickAndPlace`` task into a single-goal one, because
+potential-based shaping is defined for one task (Ng et al. 1999): within a run, the goal and the
+object's start position are fixed; they vary across runs ("the random seeds and the locations
+of the goal and object were varied every learning"). :class:`SingleGoalFetch` does that to any
+gymnasium-robotics Fetch env; :func:`make_fetch_env` returns it as a TorchRL ``GymEnv`` (the
+wrapped task is registered with gymnasium as ``srs_torchrl/<base id>``), and
+:func:`make_fetch_batch` puts several workers of several runs into one batched env.
+
+Needs the ``pickplace`` extra (``gymnasium-robotics`` and ``mujoco``); ``srs_torchrl.envs``
+does not import this module, so the rest of the package works without MuJoCo.
+"""
+from __future__ import annotations
+
+import contextlib
+import functools
+import io
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+try:
+    import gymnasium as gym
+    from gymnasium import spaces
+
+    # gymnasium-robotics 1.4.2 prints a notice about its Adroit tasks to stderr on import (in
+    # every env worker process); it does not concern the Fetch tasks.
+    with contextlib.redirect_stderr(io.StringIO()):
+        import gymnasium_robotics
+except ImportError as e:  # pragma: no cover - depends on the install
+    raise ImportError("the Fetch tasks need gymnasium-robotics and mujoco: pip install 'srs_torchrl[pickplace]'") from e
+
+gym.register_envs(gymnasium_robotics)
+
+__all__ = ["SingleGoalFetch", "fetch_task_seed", "make_fetch_batch", "make_fetch_env", "observation_ranges",
+           "register_single_goal",
+           "FETCH_OBSERVATION_FIELDS"]
+
+#: The 25-dim pick-and-place observation, field by field (FetchReach has only the gripper
+#: fields: grip_pos 0-2, gripper_state 3-4, grip_velp 5-7, gripper_vel 8-9).
+FETCH_OBSERVATION_FIELDS = {
+    "grip_pos": (0, 3), "object_pos": (3, 6), "object_rel_pos": (6, 9), "gripper_state": (9, 11),
+    "object_rot": (11, 14), "object_velp": (14, 17), "object_velr": (17, 20), "grip_velp": (20, 23),
+    "gripper_vel": (23, 25),
+}
+PREFIX = "srs_torchrl/"
+
+
+def fetch_task_seed(seed: int, run: int) -> int:
+    """The seed of run ``run``'s task (goal and object start) in a job seeded ``seed``.
+
+    Independent of the worker index, so that all workers of a run share one task, and
+    different for every (seed, run) pair (numpy ``SeedSequence`` mixing).
+
+    Examples:
+        >>> fetch_task_seed(0, 0) == fetch_task_seed(0, 0), fetch_task_seed(0, 0) != fetch_task_seed(0, 1)
+        (True, True)
+    """
+    return int(np.random.SeedSequence([int(seed), int(run)]).generate_state(1)[0])
+
+
+class SingleGoalFetch(gym.Wrapper):
+    """A gymnasium wrapper that makes a Fetch task single-goal.
+
+    At construction the goal and (if the task has an object) the object's start ``(x, y)`` are
+    drawn once from ``task_seed`` with the env's own samplers (``_sample_goal`` and the
+    object placement of ``_reset_sim``: uniform within ``target_range``/``obj_range`` of the
+    gripper, the object at least 0.1 from it, the goal in the air with probability 1/2 for
+    pick-and-place). Every ``reset`` then puts the object and the goal there, so every episode
+    of the run starts from the same state. The observation is the env's ``observation`` entry
+    alone (25 dims for pick-and-place, 10 for reach; the goal is constant, so it is not
+    observed), as float32. The reward is ``-1`` per step and ``0`` on a step that ends with the
+    object (reach: the gripper) within ``distance_threshold`` (0.05) of the goal; the env never
+    terminates; the time limit (``max_episode_steps``, 50) truncates. ``info["is_success"]``
+    is kept as a bool array of shape ``(1,)`` (also at reset).
+
+    Args:
+        env: a gymnasium-robotics Fetch env (e.g. ``gymnasium.make("FetchPickAndPlace-v4")``).
+        task_seed: the seed of this run's goal and object start.
+        fix_goal, fix_object: False keeps the env's own random goal / object start.
+
+    Examples:
+        >>> env = SingleGoalFetch(gym.make("FetchPickAndPlace-v4"), task_seed=3)
+        >>> obs, info = env.reset(seed=0)
+        >>> obs.shape, obs.dtype, bool(info["is_success"][0])
+        ((25,), dtype('float32'), False)
+        >>> bool((env.reset(seed=1)[0] == obs).all())  # the same start state in every episode
+        True
+    """
+
+    def __init__(self, env, task_seed: int, fix_goal: bool = True, fix_object: bool = True):
+        super().__init__(env)
+        u = env.unwrapped
+        for attr in ("_sample_goal", "_reset_sim", "_get_obs", "_is_success", "has_object", "goal"):
+            if not hasattr(u, attr):
+                raise ValueError(f"{type(u).__name__} is not a gymnasium-robotics Fetch env (no {attr!r})")
+        self.task_seed = int(task_seed)
+        self.fix_goal, self.fix_object = bool(fix_goal), bool(fix_object) and bool(u.has_object)
+        shape = env.observation_space["observation"].shape
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
+        self.goal, self.object_xy = self._draw_task(u)
+
+    def _draw_task(self, u):
+        """The run's goal and object (x, y), drawn by the env's own code from ``task_seed``."""
+        self.env.reset(seed=self.task_seed)  # initialises the simulation
+        saved = u._np_random
+        u._np_random = np.random.default_rng(self.task_seed)
+        try:
+            u._reset_sim()  # places the object as a normal reset does
+            object_xy = self._object_qpos(u)[:2].copy() if u.has_object else None
+            goal = np.array(u._sample_goal(), dtype=np.float64)
+        finally:
+            u._np_random = saved
+        return goal, object_xy
+
+    @staticmethod
+    def _object_qpos(u):
+        return u._utils.get_joint_qpos(u.model, u.data, "object0:joint")
+
+    def reset(self, *, seed=None, options=None):
+        obs, _ = self.env.reset(seed=seed, options=options)
+        u = self.env.unwrapped
+        if self.fix_object:  # as the env's _reset_sim: only (x, y) of the object's free joint
+            qpos = self._object_qpos(u).copy()
+            qpos[:2] = self.object_xy
+            u._utils.set_joint_qpos(u.model, u.data, "object0:joint", qpos)
+            u._mujoco.mj_forward(u.model, u.data)
+        if self.fix_goal:
+            u.goal = self.goal.copy()
+        if self.fix_object or self.fix_goal:
+            obs = u._get_obs()
+        success = bool(u._is_success(obs["achieved_goal"], u.goal))
+        return self._obs(obs), {"is_success": np.array([success])}
+
+    def step(self, action):
+        obs, _, terminated, truncated, info = self.env.step(action)
+        success = bool(info["is_success"])
+        return self._obs(obs), 0.0 if success else -1.0, bool(terminated), bool(truncated), \
+            {"is_success": np.array([success])}
+
+    @staticmethod
+    def _obs(obs):
+        return np.asarray(obs["observation"], dtype=np.float32)
+
+
+def _entry_point(base_id: str, task_seed: int = 0, fix_goal: bool = True, fix_object: bool = True,
+                 max_episode_steps: int = 50, **kwargs):
+    return SingleGoalFetch(gym.make(base_id, max_episode_steps=max_episode_steps, **kwargs), task_seed,
+                           fix_goal=fix_goal, fix_object=fix_object)
+
+
+def register_single_goal(base_id: str) -> str:
+    """Registers ``srs_torchrl/<base_id>`` with gymnasium (idempotent) and returns the new id."""
+    env_id = PREFIX + base_id
+    if env_id not in gym.registry:
+        if base_id not in gym.registry:
+            fetch = sorted(k for k in gym.registry if k.startswith("Fetch"))
+            raise ValueError(f"env.gym_id={base_id!r} is not a registered gymnasium env (Fetch tasks: {fetch})")
+        gym.register(id=env_id, entry_point=functools.partial(_entry_point, base_id), disable_env_checker=True)
+    return env_id
+
+
+def make_fetch_env(base_id: str = "FetchPickAndPlace-v4", task_seed: int = 0, max_steps: int = 50,
+                   fix_goal: bool = True, fix_object: bool = True, device: str = "cpu"):
+    """One single-goal Fetch task as a TorchRL ``GymEnv`` with ``is_success`` in its tensordicts.
+
+    Examples:
+        >>> env = make_fetch_env("FetchPickAndPlace-v4", task_seed=3)
+        >>> td = env.rollout(3)
+        >>> td["next", "observation"].shape, td["next", "is_success"].dtype
+        (torch.Size([3, 25]), torch.bool)
+    """
+    from torchrl.data import Binary, Composite
+    from torchrl.envs import GymEnv
+    from torchrl.envs.gym_like import default_info_dict_reader
+
+    env_id = register_single_goal(base_id)
+    env = GymEnv(env_id, task_seed=task_seed, fix_goal=fix_goal, fix_object=fix_object,
+                 max_episode_steps=max_steps, device=device)
+    spec = Composite(is_success=Binary(1, shape=(1,), dtype=torch.bool))
+    reader = default_info_dict_reader(["is_success"], spec=spec)
+    env.set_info_dict_reader(reader)
+    return env
+
+
+def make_fetch_batch(base_id: str, task_seeds: Sequence[int], workers: int, max_steps: int = 50,
+                     parallel: bool = True, seed: int = 0, fix_goal: bool = True, fix_object: bool = True,
+                     device: str = "cpu", mp_start_method: str | None = None):
+    """``len(task_seeds)`` runs x ``workers`` env workers in one batched env of ``R * W`` envs.
+
+    Env ``b`` belongs to run ``b // workers`` (run-major); all workers of a run share its task.
+    ``parallel`` gives a ``ParallelEnv`` (one process per env, started by ``mp_start_method``:
+    None is torchrl's default, spawn), otherwise a ``SerialEnv`` (in this process).
+    Worker ``b`` is seeded ``seed + b`` (the env's own generator; with a fixed task it only
+    matters for tasks that keep some randomness).
+    """
+    from torchrl.envs import ParallelEnv, SerialEnv
+
+    if workers < 1:
+        raise ValueError(f"env.workers={workers} must be >= 1")
+    if len(task_seeds) < 1:
+        raise ValueError("need at least one run")
+    register_single_goal(base_id)  # fail here, with a clear message, on a bad id
+    fns, kwargs = [], []
+    for s in task_seeds:
+        for _ in range(workers):
+            fns.append(functools.partial(make_fetch_env, base_id, max_steps=max_steps, fix_goal=fix_goal,
+                                         fix_object=fix_object, device=device))
+            kwargs.append({"task_seed": int(s)})
+    if parallel:
+        extra = {} if mp_start_method is None else {"mp_start_method": mp_start_method}
+        env = ParallelEnv(len(fns), fns, create_env_kwargs=kwargs, device=device, **extra)
+    else:
+        env = SerialEnv(len(fns), fns, create_env_kwargs=kwargs, device=device)
+    env.set_seed(int(seed))
+    return env
+
+
+def observation_ranges(base_id: str = "FetchPickAndPlace-v4", episodes: int = 20, seed: int = 0,
+                       max_steps: int = 50, quantile: float = 0.0) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-dim ``(low, high)`` of the observation over ``episodes`` uniformly random-action
+    episodes with the env's own random goals and object starts (the range the observation
+    actually takes; ``quantile`` > 0 trims that share at both ends). Seeded, so deterministic.
+
+    Examples:
+        >>> low, high = observation_ranges("FetchPickAndPlace-v4", episodes=2, seed=0)
+        >>> low.shape, bool((low <= high).all())
+        (torch.Size([25]), True)
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes={episodes} must be >= 1")
+    env = SingleGoalFetch(gym.make(base_id, max_episode_steps=max_steps), task_seed=seed, fix_goal=False,
+                          fix_object=False)
+    env.action_space.seed(int(seed))
+    seen = []
+    try:
+        for e in range(episodes):
+            obs, _ = env.reset(seed=int(seed) + e)
+            seen.append(obs)
+            done = False
+            while not done:
+                obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
+                seen.append(obs)
+                done = terminated or truncated
+    finally:
+        env.close()
+    x = torch.as_tensor(np.stack(seen), dtype=torch.float64)
+    if quantile > 0:
+        return x.quantile(quantile, 0), x.quantile(1 - quantile, 0)
+    return x.min(0).values, x.max(0).values

@@ -1,0 +1,340 @@
+"""The off-policy trainer: Baselines' epochs of cycles (rollouts, then batches), for DDPG.
+
+One epoch = ``cycles`` cycles, then ``test_rollouts`` greedy test episodes per env worker. One
+cycle = ``rollouts_per_cycle`` exploring episodes of every env worker (a ``Collector`` batch of
+whole episodes: it resets every env before each batch, and a batch is ``max_steps`` steps of
+every env), stored in the replay buffer, the normaliser updated with them, then ``batches``
+gradient steps on batches of ``batch_size`` transitions of every run, then one soft target
+update. This is the loop of ``baselines/her/her.py: train`` with ``n_cycles``, ``n_batches``,
+``rollout_batch_size`` and ``n_test_rollouts``.
+
+Runs are a batch dimension: env ``b`` is worker ``b % W`` of run ``b // W``. The replay buffer
+holds, in each slot, one transition of every run (``LazyTensorStorage`` of ``[R]`` elements),
+so a sampled batch ``[B, R]`` is transposed to ``[R, B]``: row ``r`` holds only run ``r``'s
+transitions. Each stored transition keeps the subgoal state of both of its ends
+(``subgoal_count``/``subgoal_node``/``subgoal_potential`` at ``t`` and ``t + 1``) beside the
+shaped and the env reward, so its shaping stays attached to it; a potential that changes while
+learning (``Potential.stationary`` False: the learned one) has its shaping recomputed at sample
+time from the stored abstract states: ``r = r_env + gamma * Phi(z') - Phi(z)``.
+"""
+from __future__ import annotations
+
+import csv
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.objectives import SoftUpdate
+
+from srs_torchrl.agents.ddpg import BaselinesDDPGLoss, ObservationNormalizer
+from srs_torchrl.shaping import SubgoalSeries, SubgoalShaping
+
+__all__ = ["EPOCH_COLUMNS", "EpochLog", "OffPolicyExperiment", "OffPolicyTrainer", "STORED_KEYS", "make_replay_buffer",
+           "recompute_shaping", "stack_runs"]
+
+log = logging.getLogger(__name__)
+
+EPOCH_COLUMNS = ("run", "series", "epoch", "env_steps", "success_rate", "test_success_rate", "subgoals",
+                 "test_subgoals", "env_return", "shaped_return")
+
+#: What a replay transition keeps (the subgoal entries only when the env is shaped).
+STORED_KEYS = ("observation", "action", "subgoal_count", "subgoal_node", "subgoal_potential",
+               ("next", "observation"), ("next", "reward"), ("next", "env_reward"), ("next", "done"),
+               ("next", "terminated"), ("next", "truncated"), ("next", "is_success"), ("next", "subgoal_count"),
+               ("next", "subgoal_node"), ("next", "subgoal_potential"), ("next", "step_count"))
+
+
+@dataclass
+class OffPolicyExperiment:
+    """Everything the off-policy trainer needs, built from one config (see ``fetch_builders``)."""
+
+    env: EnvBase  # batched over runs x workers, run-major
+    runs: int
+    workers: int
+    max_steps: int
+    explore: torch.nn.Module  # acting policy with exploration (greedy under DETERMINISTIC)
+    normalizer: ObservationNormalizer
+    loss: BaselinesDDPGLoss
+    actor_optimizer: torch.optim.Optimizer
+    critic_optimizer: torch.optim.Optimizer
+    updater: SoftUpdate
+    buffer: ReplayBuffer
+    series_labels: torch.Tensor  # [runs]: series label per run (-1: no shaping)
+    series: SubgoalSeries | None = None  # one per run
+    shaping: SubgoalShaping | None = None
+    subgoals: dict | None = None  # the runs' subgoals as plain data (written as subgoals.json)
+
+
+def make_replay_buffer(size: int, batch_size: int) -> ReplayBuffer:
+    """A uniform replay buffer (with replacement, as Baselines) whose elements are ``[R]`` slots."""
+    if size < 1 or batch_size < 1:
+        raise ValueError(f"buffer_size={size} and batch_size={batch_size} must be >= 1")
+    return ReplayBuffer(storage=LazyTensorStorage(int(size)), batch_size=int(batch_size))
+
+
+def stack_runs(data: TensorDictBase, runs: int) -> TensorDictBase:
+    """``[R * W, T]`` collected steps -> ``[W * T, R]`` replay slots (slot ``i`` holds one
+    transition of every run, each from that run's own workers)."""
+    n, t = data.batch_size[:2]
+    if n % runs:
+        raise ValueError(f"{n} envs do not split into {runs} runs")
+    return data.reshape(runs, (n // runs) * t).transpose(0, 1).contiguous()
+
+
+def recompute_shaping(batch: TensorDictBase, shaping: SubgoalShaping) -> None:
+    """Replaces ``("next", "reward")`` by ``r_env + gamma * Phi(z') - Phi(z)`` under the current
+    potential, from the stored abstract states (``[R, B]`` batches, run-major)."""
+    pot = shaping.potential
+    nxt = batch.get("next")
+    phi = pot(batch.get("subgoal_count"), batch.get("subgoal_node"), None)
+    phi_next = pot(nxt.get("subgoal_count"), nxt.get("subgoal_node"), None)
+    if shaping.terminal_potential == "zero":
+        phi_next = torch.where(nxt.get("terminated").reshape(phi_next.shape), torch.zeros_like(phi_next), phi_next)
+    env_reward = nxt.get("env_reward")
+    shaped = env_reward + (shaping.gamma * phi_next - phi).reshape(env_reward.shape).to(env_reward.dtype)
+    nxt.set("reward", shaped)
+    nxt.set("subgoal_potential", phi_next.reshape(nxt.get("subgoal_potential").shape))
+    batch.set("subgoal_potential", phi.reshape(batch.get("subgoal_potential").shape))
+
+
+@dataclass
+class EpochLog:
+    """Per-run, per-epoch rows; written as ``epochs.csv`` (columns :data:`EPOCH_COLUMNS`, then
+    ``value_node<k>`` for a learned potential).
+
+    ``success_rate`` is the share of the epoch's exploring training episodes that end in
+    success (Baselines: ``is_success`` of the last step), ``test_success_rate`` the same for
+    its greedy test episodes (Baselines' ``test/success_rate``, the paper's curve);
+    ``subgoals``/``test_subgoals`` are the mean number of subgoals reached per episode.
+    """
+
+    series_labels: torch.Tensor
+    rows: list = field(default_factory=list)
+    extra_columns: list = field(default_factory=list)
+
+    def add(self, epoch: int, env_steps: int, values: dict[str, torch.Tensor]) -> None:
+        runs = self.series_labels.numel()
+        for r in range(runs):
+            row = {"run": r, "series": int(self.series_labels[r]), "epoch": epoch, "env_steps": env_steps}
+            for key, v in values.items():
+                row[key] = float(v[r])
+                if key not in EPOCH_COLUMNS and key not in self.extra_columns:
+                    self.extra_columns.append(key)
+            self.rows.append(row)
+
+    def matrix(self, column: str, runs: int, epochs: int) -> torch.Tensor:
+        out = torch.full((runs, epochs), float("nan"), dtype=torch.float64)
+        for row in self.rows:
+            out[row["run"], row["epoch"] - 1] = row[column]
+        return out
+
+    def write_csv(self, path: str | Path) -> None:
+        columns = [*EPOCH_COLUMNS, *self.extra_columns]
+        with Path(path).open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(columns)
+            for row in sorted(self.rows, key=lambda r: (r["run"], r["epoch"])):
+                w.writerow([f"{row[c]:.6g}" if isinstance(row.get(c), float) else row.get(c, "") for c in columns])
+
+
+@dataclass
+class TrainStats:
+    env_steps: int = 0  # all envs together, test episodes included
+    train_env_steps: int = 0
+    gradient_steps: int = 0
+    wall_s: float = 0.0
+    rollout_s: float = 0.0
+    learn_s: float = 0.0
+    test_s: float = 0.0
+
+
+class OffPolicyTrainer:
+    """Baselines' DDPG loop over a batch of independent runs (see the module docstring).
+
+    Args:
+        experiment: from :func:`srs_torchrl.training.fetch_builders.build_fetch_experiment`.
+        epochs, cycles, rollouts_per_cycle, batches, test_rollouts: the loop's counts.
+        logger: a torchrl logger or None (TensorBoard scalars once per epoch).
+        progress: a tqdm bar over epochs.
+    """
+
+    def __init__(self, experiment: OffPolicyExperiment, epochs: int, cycles: int, rollouts_per_cycle: int,
+                 batches: int, test_rollouts: int, logger=None, progress: bool = False):
+        for name, v in (("epochs", epochs), ("agent.cycles", cycles), ("agent.rollouts_per_cycle", rollouts_per_cycle)):
+            if v < 1:
+                raise ValueError(f"{name}={v} must be >= 1")
+        for name, v in (("agent.batches", batches), ("agent.test_rollouts", test_rollouts)):
+            if v < 0:
+                raise ValueError(f"{name}={v} must be >= 0")
+        self.x = experiment
+        self.epochs, self.cycles, self.rollouts, self.batches = epochs, cycles, rollouts_per_cycle, batches
+        self.test_rollouts = test_rollouts
+        self.logger, self.progress = logger, progress
+        self.n_envs = experiment.env.batch_size.numel()
+        self.epoch_log = EpochLog(experiment.series_labels.cpu())
+        self.stats = TrainStats()
+        shaping = experiment.shaping
+        self.recompute = shaping is not None and not shaping.potential.stationary
+
+    # -- pieces ----------------------------------------------------------------------------
+    def _episode_stats(self, data: TensorDictBase) -> dict[str, torch.Tensor]:
+        """Per run: sums over its episodes of success, subgoals, returns (last step of each)."""
+        r, w = self.x.runs, self.x.workers
+        nxt = data.get("next")
+        done = nxt.get("done")
+        if not bool(done[:, -1].all()) or int(done.sum()) != self.n_envs:
+            raise RuntimeError("a rollout batch must hold exactly one whole episode per env (max_steps steps)")
+        last = nxt[:, -1]
+        out = {"success": last.get("is_success").reshape(r, w).double().sum(-1)}
+        shaped = "subgoal_count" in last.keys()
+        out["subgoals"] = (last.get("subgoal_count").reshape(r, w).double().sum(-1) if shaped
+                           else torch.zeros(r, dtype=torch.float64))
+        shaped_ret = last.get("episode_reward").reshape(r, w).double().sum(-1)
+        out["shaped_return"] = shaped_ret
+        out["env_return"] = last.get("episode_env_reward").reshape(r, w).double().sum(-1) if shaped else shaped_ret
+        return out
+
+    def _store(self, data: TensorDictBase) -> None:
+        keys = [k for k in STORED_KEYS if k in data.keys(True)]
+        slots = stack_runs(data.select(*keys), self.x.runs)
+        self.x.buffer.extend(slots)
+        self.x.normalizer.update(data.get("observation").reshape(self.x.runs, -1, data.get("observation").shape[-1]))
+
+    def sample(self) -> TensorDictBase:
+        """A ``[R, B]`` batch: row ``r`` holds run ``r``'s transitions, shaping current."""
+        batch = self.x.buffer.sample().transpose(0, 1).contiguous()
+        if self.recompute:
+            recompute_shaping(batch, self.x.shaping)
+        with torch.no_grad():
+            batch.set("observation_norm", self.x.normalizer(batch.get("observation")))
+            batch.set(("next", "observation_norm"), self.x.normalizer(batch.get(("next", "observation"))))
+        return batch
+
+    def _learn(self) -> dict[str, float]:
+        x = self.x
+        totals = {"loss_value": 0.0, "loss_actor": 0.0, "pred_value": 0.0}
+        for _ in range(self.batches):
+            out = x.loss(self.sample())
+            x.actor_optimizer.zero_grad(set_to_none=True)
+            x.critic_optimizer.zero_grad(set_to_none=True)
+            (out["loss_value"] + out["loss_actor"]).backward()
+            x.critic_optimizer.step()
+            x.actor_optimizer.step()
+            for k in totals:
+                totals[k] += float(out[k])
+            self.stats.gradient_steps += 1
+        x.updater.step()
+        return {k: v / max(self.batches, 1) for k, v in totals.items()}
+
+    @torch.no_grad()
+    def _test(self) -> dict[str, torch.Tensor]:
+        x = self.x
+        sums = None
+        potential = x.shaping.potential if x.shaping is not None else None
+        learning = getattr(potential, "learning", None)
+        if learning is not None:
+            potential.learning = False  # test episodes do not train the learned potential
+        try:
+            with set_exploration_type(ExplorationType.DETERMINISTIC):
+                for _ in range(self.test_rollouts):
+                    td = x.env.rollout(x.max_steps, x.explore, auto_reset=True, break_when_any_done=False)
+                    stats = self._episode_stats(td)
+                    sums = stats if sums is None else {k: sums[k] + v for k, v in stats.items()}
+                    self.stats.env_steps += self.n_envs * x.max_steps
+        finally:
+            if learning is not None:
+                potential.learning = learning
+        episodes = self.test_rollouts * x.workers
+        return {k: v / episodes for k, v in sums.items()} if sums else {}
+
+    # -- the loop --------------------------------------------------------------------------
+    def run(self) -> EpochLog:
+        x = self.x
+        frames = self.n_envs * x.max_steps
+        collector = Collector(x.env, x.explore, frames_per_batch=frames, total_frames=-1, reset_at_each_iter=True)
+        bar = None
+        if self.progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=self.epochs, unit="epoch", desc="epochs", mininterval=2.0)
+        t0 = time.perf_counter()
+        batches = iter(collector)
+        try:
+            for epoch in range(1, self.epochs + 1):
+                t_epoch, steps_epoch = time.perf_counter(), self.stats.env_steps
+                sums, losses = None, []
+                for _ in range(self.cycles):
+                    t = time.perf_counter()
+                    for _ in range(self.rollouts):
+                        data = next(batches)
+                        stats = self._episode_stats(data)
+                        sums = stats if sums is None else {k: sums[k] + v for k, v in stats.items()}
+                        self._store(data)
+                        self.stats.env_steps += frames
+                        self.stats.train_env_steps += frames
+                    t1 = time.perf_counter()
+                    losses.append(self._learn())
+                    t2 = time.perf_counter()
+                    self.stats.rollout_s += t1 - t
+                    self.stats.learn_s += t2 - t1
+                t = time.perf_counter()
+                test = self._test()
+                self.stats.test_s += time.perf_counter() - t
+                episodes = self.cycles * self.rollouts * x.workers
+                row = {
+                    "success_rate": sums["success"] / episodes,
+                    "test_success_rate": test.get("success", torch.full((x.runs,), float("nan"))),
+                    "subgoals": sums["subgoals"] / episodes,
+                    "test_subgoals": test.get("subgoals", torch.full((x.runs,), float("nan"))),
+                    "env_return": sums["env_return"] / episodes,
+                    "shaped_return": sums["shaped_return"] / episodes,
+                }
+                values = self._potential_values()
+                for k in range(values.shape[1] if values is not None else 0):
+                    row[f"value_node{k}"] = values[:, k]
+                per_run_steps = self.stats.train_env_steps // x.runs
+                self.epoch_log.add(epoch, per_run_steps, row)
+                sps = (self.stats.env_steps - steps_epoch) / max(time.perf_counter() - t_epoch, 1e-9)
+                self._log_epoch(epoch, row, losses, sps)
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(test_success=f"{float(row['test_success_rate'].mean()):.2f}")
+        finally:
+            collector.shutdown(close_env=False)  # the caller owns the env
+            if bar is not None:
+                bar.close()
+        self.stats.wall_s = time.perf_counter() - t0
+        return self.epoch_log
+
+    def _potential_values(self) -> torch.Tensor | None:
+        shaping = self.x.shaping
+        if shaping is None or not hasattr(shaping.potential, "values"):
+            return None
+        return shaping.potential.values.detach().cpu()
+
+    def _log_epoch(self, epoch: int, row: dict, losses: list, sps: float) -> None:
+        lg = self.logger
+        if lg is None:
+            return
+        step = self.stats.train_env_steps // self.x.runs  # env steps of one run
+        lg.log_scalar("charts/epoch", float(epoch), step=step)
+        lg.log_scalar("charts/SPS", sps, step=step)
+        names = {"success_rate": "success_rate", "test_success_rate": "test_success_rate",
+                 "subgoals": "subgoals_reached_mean", "test_subgoals": "test_subgoals_reached_mean",
+                 "env_return": "episode_env_return_mean", "shaped_return": "episode_shaped_return_mean"}
+        for key, name in names.items():
+            lg.log_scalar(f"charts/{name}", row[key].double().mean().item(), step=step)
+        if losses:
+            for key in losses[0]:
+                lg.log_scalar(f"losses/{key}", sum(d[key] for d in losses) / len(losses), step=step)
+        for key, v in row.items():
+            if key.startswith("value_node"):
+                lg.log_scalar(f"potential/{key}", v.double().mean().item(), step=step)
+
