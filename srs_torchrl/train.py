@@ -77,6 +77,22 @@ def flat_hparams(cfg: DictConfig) -> dict:
     return out
 
 
+def log_hparams(logger, cfg: DictConfig, summary: dict, asymptotic_key: str) -> None:
+    """The job's config beside its measures in TensorBoard's HPARAMS tab."""
+    nan = float("nan")
+    metrics = {f"hparam/{asymptotic_key}": summary[asymptotic_key]["mean"] if summary[asymptotic_key]["mean"]
+               is not None else nan}
+    for thr, v in summary["time_to_threshold"].items():
+        metrics[f"hparam/time_to_threshold_{thr}"] = nan if v["mean"] is None else v["mean"]
+    logger.experiment.add_hparams(flat_hparams(cfg), metrics, run_name=".")
+    logger.experiment.flush()
+
+
+def threshold_text(summary: dict) -> str:
+    return ", ".join(f"{k}: {v['mean'] if v['mean'] is None else round(v['mean'], 2)} ({v['never_reached']} never)"
+                     for k, v in summary["time_to_threshold"].items())
+
+
 def make_logger(cfg: DictConfig, out: Path):
     if cfg.logger.name == "none":
         return None
@@ -209,13 +225,8 @@ def run(cfg: DictConfig) -> dict:
         for e in range(steps.shape[1]):
             logger.log_scalar("curves/episode_steps_mean", curve[e].item(), step=e + 1)
             logger.log_scalar("curves/episode_steps_sem", sem[e].item(), step=e + 1)
-        metrics = {"hparam/asymptotic_steps": summary["asymptotic_steps"]["mean"] or float("nan")}
-        for thr, v in summary["time_to_threshold"].items():
-            metrics[f"hparam/time_to_threshold_{thr}"] = float("nan") if v["mean"] is None else v["mean"]
-        logger.experiment.add_hparams(flat_hparams(cfg), metrics, run_name=".")
-        logger.experiment.flush()
-    ttt = ", ".join(f"{k}: {v['mean'] if v['mean'] is None else round(v['mean'], 2)} "
-                    f"({v['never_reached']} never)" for k, v in summary["time_to_threshold"].items())
+        log_hparams(logger, cfg, summary, "asymptotic_steps")
+    ttt = threshold_text(summary)
     log.info("%s/%s: %d envs x %d episodes, %d steps in %.1f s (%.0f steps/s); time to threshold %s; "
              "asymptotic %.2f steps; outputs in %s", cfg.env.name, cfg.shaping.name, meta["n_envs"], cfg.episodes,
              trainer.stats.env_steps, trainer.stats.wall_s, summary["steps_per_second"], ttt,
@@ -272,13 +283,8 @@ def run_offpolicy(cfg: DictConfig) -> dict:
     if logger is not None:
         for e in range(rates.shape[1]):
             logger.log_scalar(f"curves/{measured}_mean", rates[:, e].mean().item(), step=e + 1)
-        metrics = {"hparam/asymptotic_success_rate": summary["asymptotic_success_rate"]["mean"]}
-        for thr, v in summary["time_to_threshold"].items():
-            metrics[f"hparam/time_to_threshold_{thr}"] = float("nan") if v["mean"] is None else v["mean"]
-        logger.experiment.add_hparams(flat_hparams(cfg), metrics, run_name=".")
-        logger.experiment.flush()
-    ttt = ", ".join(f"{k}: {v['mean'] if v['mean'] is None else round(v['mean'], 2)} "
-                    f"({v['never_reached']} never)" for k, v in summary["time_to_threshold"].items())
+        log_hparams(logger, cfg, summary, "asymptotic_success_rate")
+    ttt = threshold_text(summary)
     log.info("%s/%s: %d runs x %d workers x %d epochs, %d env steps in %.1f s (%.0f steps/s); epochs to a "
              "%s of %s; asymptotic %.2f (%s); outputs in %s", cfg.env.name, cfg.shaping.name, x.runs, x.workers,
              cfg.epochs, st.env_steps, st.wall_s, summary["steps_per_second"], measured, ttt,
