@@ -175,6 +175,9 @@ def test_learned_potential_in_an_online_domain(tmp_path):
         assert len(list(csv.DictReader(f))) == 10 * 3  # 10 participant series x 1 run x 3 episodes
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    acc = EventAccumulator(str(next((job / "tb").rglob("events.out.tfevents*"))))
-    acc.Reload()
-    assert "potential/value_node0" in acc.Tags()["scalars"]
+    tags = set()
+    for events in (job / "tb").rglob("events.out.tfevents*"):  # scalars and hparams may sit in separate files
+        acc = EventAccumulator(str(events))
+        acc.Reload()
+        tags |= set(acc.Tags()["scalars"])
+    assert "potential/value_node0" in tags
