@@ -21,15 +21,12 @@ from hydra import compose, initialize_config_dir
 
 sys.path.insert(0, str(Path(__file__).parent))
 from fourrooms_reference_loops import fused_torch, numpy_one_run  # noqa: E402
+from timing import timed_run  # noqa: E402
 
 from srs_torchrl.config import register_configs  # noqa: E402
 from srs_torchrl.train import CONF_DIR  # noqa: E402
 from srs_torchrl.training.builders import build_experiment  # noqa: E402
 from srs_torchrl.training.online import OnlineTrainer  # noqa: E402
-
-
-class _Budget(Exception):
-    pass
 
 
 def srs_torchrl_sps(n_envs: int, seconds: float, steps_per_batch: int) -> float:
@@ -38,26 +35,7 @@ def srs_torchrl_sps(n_envs: int, seconds: float, steps_per_batch: int) -> float:
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
         cfg = compose("config", overrides=[f"runs={runs}", "episodes=100000", "output_dir=/tmp/bench",
                                            "progress=false", f"steps_per_batch={steps_per_batch}"])
-    trainer = OnlineTrainer(build_experiment(cfg), cfg.episodes, cfg.steps_per_batch)
-    start = {}
-    log_episodes = trainer._log_episodes
-
-    def timed(*args, **kwargs):  # called once per collector batch: start the clock after one batch
-        log_episodes(*args, **kwargs)
-        now = time.perf_counter()
-        if not start:
-            start.update(t=now, steps=trainer.stats.env_steps)
-        elif now - start["t"] > seconds:
-            start["end"] = now
-            start["end_steps"] = trainer.stats.env_steps
-            raise _Budget
-
-    trainer._log_episodes = timed
-    try:
-        trainer.run()
-    except _Budget:
-        pass
-    return (start["end_steps"] - start["steps"]) / (start["end"] - start["t"])
+    return timed_run(OnlineTrainer(build_experiment(cfg), cfg.episodes, cfg.steps_per_batch), seconds)
 
 
 def main():

@@ -33,6 +33,7 @@ from hydra import compose, initialize_config_dir
 
 sys.path.insert(0, str(Path(__file__).parent))
 from pinball_reference_loop import numpy_one_run  # noqa: E402
+from timing import timed_run  # noqa: E402
 
 from srs_torchrl.config import register_configs  # noqa: E402
 from srs_torchrl.train import CONF_DIR  # noqa: E402
@@ -59,34 +60,12 @@ def _trainer(shaping: str, runs: int) -> OnlineTrainer:
     return OnlineTrainer(build_experiment(cfg), cfg.episodes, cfg.steps_per_batch)
 
 
-def _timed_run(trainer: OnlineTrainer, seconds: float) -> float:
-    """Steps/s of ``trainer.run()`` from the end of its first batch until ``seconds`` later."""
-    start = {}
-    log_episodes = trainer._log_episodes
-
-    def timed(*args, **kwargs):  # called once per collector batch
-        log_episodes(*args, **kwargs)
-        now = time.perf_counter()
-        if not start:
-            start.update(t=now, steps=trainer.stats.env_steps)
-        elif now - start["t"] > seconds:
-            start.update(end=now, end_steps=trainer.stats.env_steps)
-            raise _Budget
-
-    trainer._log_episodes = timed
-    try:
-        trainer.run()
-    except _Budget:
-        pass
-    return (start["end_steps"] - start["steps"]) / (start["end"] - start["t"])
-
-
 def srs_torchrl_sps(n_envs: int, seconds: float, shaping: str = "hsrs") -> float:
     """Steps/s of ``python -m srs_torchrl.train env=pinball shaping=<shaping>`` with ``n_envs`` envs."""
     runs = n_envs if shaping == "none" else n_envs // 10  # shaped: 10 participant series x runs
     trainer = _trainer(shaping, runs)
     assert trainer.n_envs == n_envs, (trainer.n_envs, n_envs)
-    return _timed_run(trainer, seconds)
+    return timed_run(trainer, seconds)
 
 
 def profile_breakdown(n_envs: int, seconds: float) -> dict:

@@ -1,0 +1,34 @@
+"""Timing a real ``OnlineTrainer`` for a fixed wall-clock budget (shared by the benchmarks)."""
+from __future__ import annotations
+
+import time
+
+
+class _Budget(Exception):
+    pass
+
+
+def timed_run(trainer, seconds: float) -> float:
+    """Env steps/s of ``trainer.run()`` from the end of its first batch until ``seconds`` later.
+
+    The clock hooks the trainer's once-per-batch episode logging, so it measures whole batches
+    (collector step, shaping, update) and nothing of the set-up.
+    """
+    start = {}
+    log_episodes = trainer._log_episodes
+
+    def timed(*args, **kwargs):
+        log_episodes(*args, **kwargs)
+        now = time.perf_counter()
+        if not start:
+            start.update(t=now, steps=trainer.stats.env_steps)
+        elif now - start["t"] > seconds:
+            start.update(end=now, end_steps=trainer.stats.env_steps)
+            raise _Budget
+
+    trainer._log_episodes = timed
+    try:
+        trainer.run()
+    except _Budget:
+        pass
+    return (start["end_steps"] - start["steps"]) / (start["end"] - start["t"])
