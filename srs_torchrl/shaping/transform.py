@@ -169,15 +169,15 @@ class SubgoalShaping(Transform):
         new_node, new_count, on_subgoal = self._advance(next_tensordict.get(self.in_key), node, count, batch)
         new_node, new_count, on_subgoal = new_node.reshape(shape), new_count.reshape(shape), on_subgoal.reshape(shape)
         phi_next = self.potential(new_count, new_node, on_subgoal).reshape(shape)
+        terminated = next_tensordict.get(self.terminated_key).reshape(shape)
         phi_target = phi_next
         if self.terminal_potential == "zero":
-            terminated = next_tensordict.get(self.terminated_key).reshape(shape)
             phi_target = torch.where(terminated, torch.zeros_like(phi_next), phi_next)
         reward = next_tensordict.get(self.reward_key)
         shaping = (self.gamma * phi_target - phi.reshape(shape)).reshape(reward.shape)
-        terminated = next_tensordict.get(self.terminated_key).reshape(shape)
-        done = next_tensordict.get(self.done_key, default=terminated).reshape(shape)
-        self.potential.observe(reward.reshape(shape), node.reshape(shape), new_node, terminated, done, self.gamma)
+        if not self.potential.stationary:  # a learned potential trains on the env reward of every step
+            done = next_tensordict.get(self.done_key, default=terminated).reshape(shape)
+            self.potential.observe(reward.reshape(shape), node.reshape(shape), new_node, terminated, done, self.gamma)
         next_tensordict.set(self.env_reward_key, reward)
         next_tensordict.set(self.reward_key, reward + shaping.to(reward.dtype))
         next_tensordict.set(self.count_key, new_count)
