@@ -9,7 +9,8 @@ from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 from torchrl.modules import ProbabilisticActor
 from torchrl.objectives import LossModule
-from torchrl.objectives.utils import ValueEstimators
+
+from srs_torchrl.agents.td0 import TD0TargetMixin
 
 __all__ = ["AC_VARIANTS", "ActorCriticLoss"]
 
@@ -20,7 +21,7 @@ __all__ = ["AC_VARIANTS", "ActorCriticLoss"]
 AC_VARIANTS = ("paper", "advantage")
 
 
-class ActorCriticLoss(LossModule):
+class ActorCriticLoss(TD0TargetMixin, LossModule):
     """One-step actor-critic losses, summed over runs (and any other batch dims).
 
     With ``k_i = 1`` (or ``1 / ||phi(s_i)||_2`` when ``normalize_step``, the authors' step size)
@@ -93,7 +94,6 @@ class ActorCriticLoss(LossModule):
 
     tensor_keys: _AcceptedKeys
     default_keys = _AcceptedKeys
-    default_value_estimator = ValueEstimators.TD0
     actor_network: ProbabilisticActor
     critic_network: TensorDictModuleBase
 
@@ -108,18 +108,6 @@ class ActorCriticLoss(LossModule):
         self.normalize_step = bool(normalize_step)
         self.gamma = 0.99
 
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
-
-    def make_value_estimator(self, value_type: ValueEstimators = None, **hyperparams) -> None:
-        """Sets the one-step (TD(0)) target's discount: ``make_value_estimator(gamma=0.99)``."""
-        value_type = self.default_value_estimator if value_type is None else value_type
-        if value_type != ValueEstimators.TD0:
-            raise NotImplementedError(f"ActorCriticLoss supports the TD(0) target only, got {value_type}")
-        gamma = float(hyperparams.get("gamma", self.gamma))
-        if not 0.0 <= gamma <= 1.0:
-            raise ValueError(f"gamma={gamma} must be in [0, 1]")
-        self.gamma = gamma
 
     def _value(self, td: TensorDictBase, action: torch.Tensor | None) -> torch.Tensor:
         """The critic's value of ``td`` (run in place): ``Q(s, action)`` or ``V(s)``, shaped like the batch."""

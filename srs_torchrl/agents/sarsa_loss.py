@@ -7,9 +7,9 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
-from torchrl.objectives.utils import ValueEstimators
 
 from srs_torchrl.agents.qtable import QTable
+from srs_torchrl.agents.td0 import TD0TargetMixin
 
 __all__ = ["SARSALoss", "SARSA_TARGETS"]
 
@@ -19,7 +19,7 @@ __all__ = ["SARSALoss", "SARSA_TARGETS"]
 SARSA_TARGETS = ("sarsa", "expected", "fresh")
 
 
-class SARSALoss(LossModule):
+class SARSALoss(TD0TargetMixin, LossModule):
     """Half the squared SARSA TD error, summed over runs (and any other batch dims).
 
     The gradient of ``0.5 * (y - Q(s, a))**2`` with ``y`` detached is ``-(y - Q(s, a))``, so one
@@ -66,7 +66,6 @@ class SARSALoss(LossModule):
 
     tensor_keys: _AcceptedKeys
     default_keys = _AcceptedKeys
-    default_value_estimator = ValueEstimators.TD0
     qtable: QTable
 
     def __init__(self, qtable: QTable, target: str = "sarsa", temperature: float = 1.0):
@@ -81,18 +80,6 @@ class SARSALoss(LossModule):
         self.gamma = 0.99
         self.generator: torch.Generator | None = None
 
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
-
-    def make_value_estimator(self, value_type: ValueEstimators = None, **hyperparams) -> None:
-        """Sets the one-step (TD(0)) target's discount: ``make_value_estimator(gamma=0.99)``."""
-        value_type = self.default_value_estimator if value_type is None else value_type
-        if value_type != ValueEstimators.TD0:
-            raise NotImplementedError(f"SARSALoss supports the TD(0) target only, got {value_type}")
-        gamma = float(hyperparams.get("gamma", self.gamma))
-        if not 0.0 <= gamma <= 1.0:
-            raise ValueError(f"gamma={gamma} must be in [0, 1]")
-        self.gamma = gamma
 
     def next_value(self, q_next: torch.Tensor, next_action: torch.Tensor | None) -> torch.Tensor:
         """The bootstrap value at s' under the chosen target rule."""
