@@ -284,6 +284,17 @@ def write_tables(report: dict, out: Path) -> None:
                                 lr["p"], t["anova"]["F"], t["anova"]["p"]])
 
 
+def _save_panels(plt, fig, axes, ylabel: str, path: Path) -> Path:
+    """One row of per-threshold panels: y label on the first, legend on the last, saved."""
+    axes = np.atleast_1d(axes)
+    axes[0].set_ylabel(ylabel)
+    axes[-1].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
     import matplotlib
 
@@ -310,12 +321,7 @@ def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
                 t, s = kaplan_meier(m["ttt_raw"][:, i], horizon=m["episodes"])
                 axk.step(np.concatenate([[0], t]), np.concatenate([[1.0], s]), where="post", label=lab)
             axk.set(title=f"<= {thr:g} steps", xlabel="episode", xscale="symlog")
-        np.atleast_1d(axes)[0].set_ylabel("P(not yet reached)")
-        np.atleast_1d(axes)[-1].legend(fontsize=7)
-        fig.tight_layout()
-        written.append(out / f"kaplan_meier_{env}.png")
-        fig.savefig(written[-1], dpi=120)
-        plt.close(fig)
+        written.append(_save_panels(plt, fig, axes, "P(not yet reached)", out / f"kaplan_meier_{env}.png"))
 
         by_method: dict[str, list] = {}
         for lab, m in dom["methods"].items():
@@ -328,12 +334,7 @@ def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
                     means = [m["ttt"][f"{thr:g}"]["mean_sd"][0] for m in ms]
                     axk.plot([m["eta"] for m in ms], means, "o-", label=method)
                 axk.set(xscale="log", xlabel="eta", title=f"<= {thr:g} steps")
-            np.atleast_1d(axes)[0].set_ylabel("time to threshold (episodes)")
-            np.atleast_1d(axes)[-1].legend(fontsize=7)
-            fig.tight_layout()
-            written.append(out / f"eta_grid_{env}.png")
-            fig.savefig(written[-1], dpi=120)
-            plt.close(fig)
+            written.append(_save_panels(plt, fig, axes, "time to threshold (episodes)", out / f"eta_grid_{env}.png"))
 
     fr = [j for j in jobs if j.env == "fourrooms" and (j.path / "subgoals.csv").is_file()]
     if fr:
