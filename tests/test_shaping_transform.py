@@ -77,10 +77,19 @@ class TestTransformChecklist:
             Compose(make_transform())(TensorDict({"observation": torch.tensor([25])}, [1]))
 
     def test_transform_env(self):
-        env = TransformedEnv(base_env(2), make_transform())
-        td = env.rollout(10)
-        assert td["next", "subgoal_count"].shape == (2, 10, 1)
-        assert (td["next", "reward"] - td["next", "env_reward"]).abs().sum() >= 0
+        torch.manual_seed(0)
+        # cells next to the start, so that a random walk of 30 steps achieves some of them
+        series = SubgoalSeries.ordered([[10, 11, 1]])
+        env = TransformedEnv(base_env(2), make_transform(eta=0.5, gamma=0.9, series=series))
+        td = env.rollout(30, break_when_any_done=False)
+        assert td["next", "subgoal_count"].max() > 0  # the check below is not vacuous
+        assert td["next", "subgoal_count"].shape == (2, 30, 1)
+        # shaped = env reward + gamma * Phi(s') - Phi(s), with Phi as the transform recorded it
+        phi, phi_next = td["subgoal_potential"], td["next", "subgoal_potential"]
+        phi_next = torch.where(td["next", "terminated"], torch.zeros_like(phi_next), phi_next)
+        expected = td["next", "env_reward"] + 0.9 * phi_next - phi
+        assert torch.allclose(td["next", "reward"], expected, atol=1e-6)
+        assert torch.equal(phi_next, 0.5 * td["next", "subgoal_count"].float() * ~td["next", "terminated"])
 
     def test_transform_rb(self):
         # Shaped transitions go into a replay buffer like any other; the counter travels with them.
