@@ -1,9 +1,10 @@
 """``python -m srs_torchrl.report DIR [DIR ...] [--out OUT]``: the paper's tables for your runs.
 
 Reads every job directory under the given directories (a job directory holds ``config.yaml``,
-``episodes.csv`` and ``summary.json``, as ``srs_torchrl.train`` writes them), pools the runs of
-jobs with the same domain, method and eta, and writes into ``OUT`` (default: ``report/`` in the
-first directory):
+``summary.json`` and ``episodes.csv`` (four-rooms, pinball: steps per episode) or ``epochs.csv``
+(pick-and-place: test success rate per epoch), as ``srs_torchrl.train`` writes them), pools the
+runs of jobs with the same domain, method and eta, and writes into ``OUT`` (default: ``report/``
+in the first directory):
 
 * ``report.md``: time to threshold and asymptotic performance, mean (S.D.), in the paper's
   layout beside the paper's own numbers; runs that never reached a threshold counted; one-way
@@ -14,8 +15,12 @@ first directory):
 * ``learning_curves.png``, ``kaplan_meier.png``, ``eta_grid.png`` (when etas differ),
   ``subgoals_fourrooms.png`` (the cells of the subgoal series used).
 
-Every number is computed from the jobs' ``episodes.csv`` files; ``summary.json`` only marks a
-directory as a finished job.
+Every number is computed from the jobs' ``episodes.csv``/``epochs.csv`` files; ``summary.json``
+only marks a directory as a finished job. Episode domains: time to threshold = first episode whose
+(smoothed) length is ``<=`` the threshold and that reached the goal; asymptotic = mean steps over
+the last ``asymptotic_window`` episodes. Epoch domains: first epoch whose test success rate is
+``>=`` the threshold; asymptotic = mean test success rate over the last ``asymptotic_window``
+epochs (the paper: 190-200).
 """
 from __future__ import annotations
 
@@ -33,7 +38,7 @@ import yaml
 
 from srs_torchrl.metrics.statistics import kaplan_meier, logrank_tests, one_way_anova, pairwise_t_tests
 
-__all__ = ["Job", "find_jobs", "build_report", "main", "PAPER_METHOD_NAMES"]
+__all__ = ["Job", "MEASURES", "Measure", "find_jobs", "build_report", "main", "PAPER_METHOD_NAMES"]
 
 #: How the paper names our shaping choices, per domain (``none`` is the base learner).
 PAPER_METHOD_NAMES = {
@@ -49,6 +54,26 @@ PAPER_ETA = {"fourrooms": {"hsrs": 0.01, "rsrs": 0.01, "nrs": 0.01},
              "pickplace": {"hsrs": 1.0, "rsrs": 1.0, "nrs": 1.0}}
 
 
+@dataclass(frozen=True)
+class Measure:
+    """What a domain's curve is, and how the paper's table reads it."""
+
+    unit: str  # the x axis: episode | epoch
+    name: str  # the y axis
+    lower_is_better: bool
+    ttt_metric: str  # metric names in the paper's results.csv
+    asym_metric: str
+    yscale: str
+
+
+#: Episode-budget domains log steps per episode; epoch-budget ones (pick-and-place) the test success rate.
+MEASURES = {
+    "steps": Measure("episode", "steps", True, "time_to_threshold_episodes", "asymptotic_steps", "log"),
+    "success": Measure("epoch", "test success rate", False, "time_to_threshold_epochs", "asymptotic_success_rate",
+                       "linear"),
+}
+
+
 @dataclass
 class Job:
     path: Path
@@ -56,9 +81,10 @@ class Job:
     method: str
     eta: float
     cfg: dict
-    steps: np.ndarray  # [runs, episodes]
-    reached_goal: np.ndarray  # [runs, episodes] bool
+    curve: np.ndarray  # [runs, episodes]: steps per episode | [runs, epochs]: test success rate
+    reached_goal: np.ndarray  # [runs, episodes] bool (epochs: all True)
     series: np.ndarray  # [runs]
+    measure: str = "steps"  # a key of MEASURES
 
 
 def _read_episodes(path: Path, episodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -76,6 +102,19 @@ def _read_episodes(path: Path, episodes: int) -> tuple[np.ndarray, np.ndarray, n
     return steps, goal, series
 
 
+def _read_epochs(path: Path, epochs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    run = np.array([int(r["run"]) for r in rows])
+    ep = np.array([int(r["epoch"]) for r in rows]) - 1
+    n = run.max() + 1 if rows else 0
+    rate = np.full((n, epochs), np.nan)
+    series = np.full(n, -1)
+    rate[run, ep] = [float(r["test_success_rate"]) for r in rows]
+    series[run] = [int(r["series"]) for r in rows]
+    return rate, np.ones_like(rate, dtype=bool), series
+
+
 def find_jobs(paths: list[str | Path]) -> list[Job]:
     """Every finished job directory under ``paths``."""
     jobs = []
@@ -85,26 +124,42 @@ def find_jobs(paths: list[str | Path]) -> list[Job]:
             raise ValueError(f"{root}: no such directory")
         for summary in sorted(root.rglob("summary.json")):
             d = summary.parent
-            if not (d / "episodes.csv").is_file() or not (d / "config.yaml").is_file():
+            if not (d / "config.yaml").is_file():
                 continue
             cfg = yaml.safe_load((d / "config.yaml").read_text())
-            steps, goal, series = _read_episodes(d / "episodes.csv", int(cfg["episodes"]))
-            if np.isnan(steps).any():
-                raise ValueError(f"{d}: episodes.csv is incomplete (a run lacks some episodes)")
+            if (d / "episodes.csv").is_file():
+                measure, name = "steps", "episodes.csv"
+                curve, goal, series = _read_episodes(d / name, int(cfg["episodes"]))
+            elif (d / "epochs.csv").is_file():
+                measure, name = "success", "epochs.csv"
+                curve, goal, series = _read_epochs(d / name, int(cfg["epochs"]))
+            else:
+                continue
+            if np.isnan(curve).any():
+                raise ValueError(f"{d}: {name} is incomplete (a run lacks some {MEASURES[measure].unit}s)")
             sh = cfg["shaping"]
-            jobs.append(Job(d, cfg["env"]["name"], sh["name"], float(sh.get("eta", 0.0)), cfg, steps, goal, series))
+            jobs.append(Job(d, cfg["env"]["name"], sh["name"], float(sh.get("eta", 0.0)), cfg, curve, goal, series,
+                            measure))
     if not jobs:
-        raise ValueError(f"no finished job (config.yaml + episodes.csv + summary.json) under {list(map(str, paths))}")
+        raise ValueError("no finished job (config.yaml + summary.json + episodes.csv or epochs.csv) under "
+                         f"{list(map(str, paths))}")
     return jobs
 
 
-def time_to_threshold(steps: np.ndarray, goal: np.ndarray, thresholds, window: int) -> np.ndarray:
-    """``[runs, len(thresholds)]`` first episode (1-based) with smoothed steps <= threshold."""
+def time_to_threshold(curve: np.ndarray, goal: np.ndarray, thresholds, window: int,
+                      measure: str = "steps") -> np.ndarray:
+    """``[runs, len(thresholds)]``: the first episode (1-based) with smoothed steps ``<=`` the
+    threshold that reached the goal (``steps``), or the first epoch with a test success rate
+    ``>=`` the threshold (``success``, as ``summary.json``); NaN where never."""
     import torch
 
+    if measure == "success":
+        from srs_torchrl.metrics.success import epochs_to_success
+
+        return epochs_to_success(torch.from_numpy(curve), thresholds).numpy()
     from srs_torchrl.metrics.performance import time_to_threshold as ttt
 
-    return ttt(torch.from_numpy(steps), thresholds, window, torch.from_numpy(goal)).numpy()
+    return ttt(torch.from_numpy(curve), thresholds, window, torch.from_numpy(goal)).numpy()
 
 
 def _paper_numbers() -> dict:
@@ -159,17 +214,19 @@ def build_report(jobs: list[Job]) -> dict:
     conds = _conditions(jobs)
     for env in sorted({j.env for j in jobs}):
         groups = {label: js for (e, label), js in conds.items() if e == env}
-        m = groups[next(iter(groups))][0].cfg["env"]["metrics"]
+        first = groups[next(iter(groups))][0]
+        m = first.cfg["env"]["metrics"]
         thresholds, window = list(m["thresholds"]), int(m["smoothing"])
         asym_window = int(m["asymptotic_window"])
-        dom = {"thresholds": thresholds, "smoothing": window, "methods": {}, "tests": []}
+        measure = MEASURES[first.measure]
+        dom = {"thresholds": thresholds, "smoothing": window, "measure": first.measure, "methods": {}, "tests": []}
         ttt_by, asym_by = {}, {}
         for label, js in groups.items():
-            steps = np.concatenate([j.steps for j in js])
+            steps = np.concatenate([j.curve for j in js])
             goal = np.concatenate([j.reached_goal for j in js])
             horizon = steps.shape[1]
             w = min(asym_window, horizon)
-            ttt = time_to_threshold(steps, goal, thresholds, window)
+            ttt = time_to_threshold(steps, goal, thresholds, window, first.measure)
             asym = steps[:, -w:].mean(1)
             ttt_by[label], asym_by[label] = ttt, asym
             method = js[0].method
@@ -178,23 +235,23 @@ def build_report(jobs: list[Job]) -> dict:
                 paper_name = None  # not the paper's setting: no paper number to compare with
             dom["methods"][label] = {
                 "method": method, "eta": js[0].eta, "jobs": [str(j.path) for j in js], "runs": steps.shape[0],
-                "episodes": horizon, "asymptotic_window": f"episodes {horizon - w + 1}-{horizon}",
+                "horizon": horizon, "unit": measure.unit, "asymptotic_window": f"{measure.unit}s {horizon - w + 1}-{horizon}",
                 "curve_mean": steps.mean(0), "curve_sem": steps.std(0, ddof=1) / math.sqrt(steps.shape[0])
                 if steps.shape[0] > 1 else np.zeros(horizon),
                 "ttt": {
                     f"{thr:g}": {
                         "mean_sd": _mean_sd(ttt[:, i]), "never": int(np.isnan(ttt[:, i]).sum()),
-                        "paper": paper.get((env, "time_to_threshold_episodes", f"{thr:g}", paper_name)),
+                        "paper": paper.get((env, measure.ttt_metric, f"{thr:g}", paper_name)),
                     }
                     for i, thr in enumerate(thresholds)
                 },
                 "asymptotic": {"mean_sd": _mean_sd(asym),
-                               "paper": paper.get((env, "asymptotic_steps", "", paper_name))},
+                               "paper": paper.get((env, measure.asym_metric, "", paper_name))},
                 "ttt_raw": ttt,
             }
         for i, thr in enumerate(thresholds):
             g = {label: ttt_by[label][:, i] for label in groups}
-            horizon = max(v["episodes"] for v in dom["methods"].values())
+            horizon = max(v["horizon"] for v in dom["methods"].values())
             dom["tests"].append({
                 "threshold": thr,
                 "anova": one_way_anova(g),
@@ -215,10 +272,16 @@ def render_markdown(report: dict) -> str:
     for env, dom in report["domains"].items():
         methods = dom["methods"]
         labels = list(methods)
+        measure = MEASURES[dom["measure"]]
+        unit = measure.unit
         lines += [f"## {env}", "", "Runs pooled per method: " + ", ".join(
-            f"{lab} {m['runs']} runs x {m['episodes']} episodes (eta {m['eta']:g})" for lab, m in methods.items()), ""]
-        sm = f" after a {dom['smoothing']}-episode moving average" if dom["smoothing"] > 1 else ""
-        lines += [f"### Time to threshold (episodes{sm}), mean (S.D.); ours | paper; [never reached]", ""]
+            f"{lab} {m['runs']} runs x {m['horizon']} {unit}s (eta {m['eta']:g})" for lab, m in methods.items()), ""]
+        if measure.lower_is_better:
+            sm = f" after a {dom['smoothing']}-episode moving average" if dom["smoothing"] > 1 else ""
+            what = f"{unit}s until the steps per episode fall to the threshold{sm}"
+        else:
+            what = f"{unit}s until the {measure.name} reaches the threshold"
+        lines += [f"### Time to threshold ({what}), mean (S.D.); ours | paper; [never reached]", ""]
         lines.append("| Thres. | " + " | ".join(f"{lab} | paper" for lab in labels) + " |")
         lines.append("|---" * (1 + 2 * len(labels)) + "|")
         for thr in dom["thresholds"]:
@@ -228,7 +291,7 @@ def render_markdown(report: dict) -> str:
                 ours = _fmt(*t["mean_sd"]) + (f" [{t['never']}]" if t["never"] else "")
                 cells += [ours, _fmt(*t["paper"]) if t["paper"] else "-"]
             lines.append(f"| {thr:g} | " + " | ".join(cells) + " |")
-        lines += ["", "### Asymptotic performance (steps), mean (S.D.)", ""]
+        lines += ["", f"### Asymptotic performance ({measure.name}), mean (S.D.)", ""]
         lines.append("| | " + " | ".join(f"{lab} | paper" for lab in labels) + " |")
         lines.append("|---" * (1 + 2 * len(labels)) + "|")
         cells = []
@@ -236,11 +299,11 @@ def render_markdown(report: dict) -> str:
             a = methods[lab]["asymptotic"]
             cells += [_fmt(*a["mean_sd"]), _fmt(*a["paper"]) if a["paper"] else "-"]
         windows = sorted({m["asymptotic_window"] for m in methods.values()})
-        lines.append("| mean steps | " + " | ".join(cells) + " |")
+        lines.append(f"| mean {measure.name} | " + " | ".join(cells) + " |")
         lines += ["", f"Window: {', '.join(windows)}.", "", "### Tests on time to threshold", "",
                   "One-way ANOVA across methods on the runs that reached the threshold; pairwise Student's "
                   "t-tests with raw and Holm-Bonferroni adjusted p; pairwise log-rank tests with never-reaching "
-                  "runs right-censored at the last episode.", ""]
+                  f"runs right-censored at the last {unit}.", ""]
         lines.append("| Thres. | ANOVA F | ANOVA p | pair | t | p | p (Holm) | log-rank p |")
         lines.append("|---|---|---|---|---|---|---|---|")
         for t in dom["tests"]:
@@ -303,12 +366,15 @@ def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
 
     written = []
     for env, dom in report["domains"].items():
+        measure = MEASURES[dom["measure"]]
+        unit, cmp = measure.unit, "<=" if measure.lower_is_better else ">="
         fig, ax = plt.subplots(figsize=(7, 4))
         for lab, m in dom["methods"].items():
-            x = np.arange(1, m["episodes"] + 1)
+            x = np.arange(1, m["horizon"] + 1)
             ax.plot(x, m["curve_mean"], label=lab, lw=1)
             ax.fill_between(x, m["curve_mean"] - m["curve_sem"], m["curve_mean"] + m["curve_sem"], alpha=0.25)
-        ax.set(xlabel="episode", ylabel="steps (mean ± s.e. over runs)", title=f"{env}: learning curves", yscale="log")
+        ax.set(xlabel=unit, ylabel=f"{measure.name} (mean ± s.e. over runs)", title=f"{env}: learning curves",
+               yscale=measure.yscale)
         ax.legend()
         fig.tight_layout()
         written.append(out / f"learning_curves_{env}.png")
@@ -318,9 +384,9 @@ def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
         fig, axes = plt.subplots(1, len(dom["thresholds"]), figsize=(3.2 * len(dom["thresholds"]), 3), sharey=True)
         for i, (axk, thr) in enumerate(zip(np.atleast_1d(axes), dom["thresholds"])):
             for lab, m in dom["methods"].items():
-                t, s = kaplan_meier(m["ttt_raw"][:, i], horizon=m["episodes"])
+                t, s = kaplan_meier(m["ttt_raw"][:, i], horizon=m["horizon"])
                 axk.step(np.concatenate([[0], t]), np.concatenate([[1.0], s]), where="post", label=lab)
-            axk.set(title=f"<= {thr:g} steps", xlabel="episode", xscale="symlog")
+            axk.set(title=f"{cmp} {thr:g}", xlabel=unit, xscale="symlog")
         written.append(_save_panels(plt, fig, axes, "P(not yet reached)", out / f"kaplan_meier_{env}.png"))
 
         by_method: dict[str, list] = {}
@@ -333,8 +399,8 @@ def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
                     ms = sorted(ms, key=lambda m: m["eta"])
                     means = [m["ttt"][f"{thr:g}"]["mean_sd"][0] for m in ms]
                     axk.plot([m["eta"] for m in ms], means, "o-", label=method)
-                axk.set(xscale="log", xlabel="eta", title=f"<= {thr:g} steps")
-            written.append(_save_panels(plt, fig, axes, "time to threshold (episodes)", out / f"eta_grid_{env}.png"))
+                axk.set(xscale="log", xlabel="eta", title=f"{cmp} {thr:g}")
+            written.append(_save_panels(plt, fig, axes, f"time to threshold ({unit}s)", out / f"eta_grid_{env}.png"))
 
     fr = [j for j in jobs if j.env == "fourrooms" and (j.path / "subgoals.csv").is_file()]
     if fr:

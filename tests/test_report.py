@@ -160,6 +160,7 @@ def test_submitit_local_launcher(tmp_path):
 @pytest.mark.slow
 def test_every_experiment_preset_runs_on_a_tiny_budget(tmp_path):
     sweep = tmp_path / "sweep"
-    run("-m", "srs_torchrl.train", "-m", "experiment=glob(*)", "runs=1", "episodes=2", "env.max_steps=30",
+    # the epoch-budget preset (paper_pickplace) runs in tests/test_report_pickplace.py
+    run("-m", "srs_torchrl.train", "-m", "experiment=glob(*,exclude=*pickplace)", "runs=1", "episodes=2", "env.max_steps=30",
         "progress=false", "logger=none", f"hydra.sweep.dir={sweep}")
     assert list(sweep.glob("*/summary.json"))

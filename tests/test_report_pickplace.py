@@ -1,0 +1,92 @@
+"""The report on epoch jobs (pick-and-place): success-rate tables from the jobs' epochs.csv."""
+from __future__ import annotations
+
+import csv
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("gymnasium_robotics")
+
+TINY = ["runs=2", "epochs=3", "env.workers=1", "env.parallel=false", "agent.cycles=1", "agent.rollouts_per_cycle=1",
+        "agent.batches=1", "agent.test_rollouts=1", "agent.buffer_size=1000", "agent.batch_size=32",
+        "agent.hidden=16", "env.range_episodes=2", "env.metrics.asymptotic_window=2", "progress=false",
+        "logger=none"]
+
+
+def run(*args):
+    r = subprocess.run([sys.executable, "-W", "ignore", *args], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return r
+
+
+@pytest.fixture(scope="module")
+def pickplace_sweep(tmp_path_factory):
+    sweep = tmp_path_factory.mktemp("pp_sweep")
+    run("-m", "srs_torchrl.train", "experiment=paper_pickplace", *TINY, f"hydra.sweep.dir={sweep}")
+    return sweep
+
+
+def rewrite_rates(job, rates):
+    """Replaces the job's test success rates by ``rates[run][epoch]`` (known numbers to check)."""
+    path = job / "epochs.csv"
+    rows = list(csv.DictReader(path.open()))
+    for row in rows:
+        row["test_success_rate"] = str(rates[int(row["run"])][int(row["epoch"]) - 1])
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def test_report_reads_epoch_jobs_with_the_papers_success_tables(pickplace_sweep, tmp_path):
+    sweep = tmp_path / "sweep"
+    shutil.copytree(pickplace_sweep, sweep)
+    jobs = {d.name.split("_")[2]: d for d in sweep.iterdir() if (d / "epochs.csv").is_file()}
+    assert set(jobs) == {"none", "hsrs", "rsrs", "nrs"}  # the preset's four methods
+    # DDPG: run 0 reaches 0.2 at epoch 2 and 0.4 at 3; run 1 reaches 0.2 at 1 and never 0.4
+    rewrite_rates(jobs["none"], [[0.0, 0.3, 0.5], [0.2, 0.1, 0.3]])
+    rewrite_rates(jobs["hsrs"], [[0.9, 0.9, 1.0], [0.0, 0.0, 0.0]])
+    out = tmp_path / "report"
+    r = run("-m", "srs_torchrl.report", str(sweep), "--out", str(out))
+    assert "## pickplace" in r.stdout and "test success rate" in r.stdout and "DDPG" in r.stdout
+    for f in ("report.md", "time_to_threshold.csv", "asymptotic.csv", "tests.csv", "learning_curves_pickplace.png",
+              "kaplan_meier_pickplace.png"):
+        assert (out / f).is_file(), f
+    ttt = {(c["method"], c["threshold"]): c for c in csv.DictReader((out / "time_to_threshold.csv").open())}
+    assert float(ttt["DDPG", "0.2"]["mean"]) == pytest.approx(1.5)  # epochs 2 and 1
+    assert float(ttt["DDPG", "0.2"]["sd"]) == pytest.approx(np.std([2, 1], ddof=1))
+    assert float(ttt["DDPG", "0.4"]["mean"]) == 3.0 and ttt["DDPG", "0.4"]["never_reached"] == "1"
+    assert ttt["DDPG", "0.8"]["never_reached"] == "2" and ttt["DDPG", "0.8"]["mean"] in ("", "nan")
+    assert float(ttt["HSRS", "0.8"]["mean"]) == 1.0 and ttt["HSRS", "0.8"]["never_reached"] == "1"
+    # the paper's numbers (Table: pick and place) beside ours
+    assert float(ttt["DDPG", "0.2"]["paper_mean"]) == 28.2 and float(ttt["HSRS", "0.8"]["paper_mean"]) == 156
+    asym = {c["method"]: c for c in csv.DictReader((out / "asymptotic.csv").open())}
+    # window 2 of 3 epochs: DDPG runs (0.3 + 0.5) / 2 and (0.1 + 0.3) / 2
+    assert float(asym["DDPG"]["mean"]) == pytest.approx(np.mean([0.4, 0.2]))
+    assert float(asym["HSRS"]["mean"]) == pytest.approx(np.mean([0.95, 0.0]))
+    assert asym["DDPG"]["window"] == "epochs 2-3" and float(asym["HSRS"]["paper_mean"]) == 0.73
+
+
+def test_report_cells_match_the_jobs_own_summaries(pickplace_sweep, tmp_path):
+    """Unmodified jobs: the report's numbers are those of each job's summary.json (same rule)."""
+    import json
+
+    out = tmp_path / "report"
+    run("-m", "srs_torchrl.report", str(pickplace_sweep), "--out", str(out), "--no-figures")
+    ttt = {(c["method"], c["threshold"]): c for c in csv.DictReader((out / "time_to_threshold.csv").open())}
+    names = {"none": "DDPG", "hsrs": "HSRS", "rsrs": "RSRS", "nrs": "NRS"}
+    for job in pickplace_sweep.iterdir():
+        if not (job / "summary.json").is_file():
+            continue
+        summary = json.loads((job / "summary.json").read_text())
+        method = names[job.name.split("_")[2]]
+        for thr, t in summary["time_to_threshold"].items():
+            cell = ttt[method, thr]
+            assert int(cell["never_reached"]) == t["never_reached"] and int(cell["runs"]) == summary["runs"]
+            if t["mean"] is not None:
+                assert float(cell["mean"]) == pytest.approx(t["mean"])
+
