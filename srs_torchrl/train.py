@@ -20,8 +20,8 @@ from omegaconf import DictConfig, OmegaConf
 from srs_torchrl.config import register_configs
 from srs_torchrl.metrics import summarize_runs
 from srs_torchrl.training.builders import build_experiment
-from srs_torchrl.training.checkpoint import Checkpointer
-from srs_torchrl.training.online import Interrupted, NonFiniteError, OnlineTrainer
+from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError
+from srs_torchrl.training.online import OnlineTrainer
 
 log = logging.getLogger("srs_torchrl.train")
 register_configs()
@@ -245,27 +245,38 @@ def run_offpolicy(cfg: DictConfig) -> dict:
                          f"(got episodes={cfg.episodes})")
     if cfg.epochs is None or cfg.epochs < 1:
         raise ValueError(f"epochs={cfg.epochs}: expected an integer >= 1")
-    if cfg.resume is not None:
-        raise ValueError(f"resume is not available for env={cfg.env.name!r} (no checkpoints of the replay buffer)")
     out = job_directory(cfg)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)  # networks' initialisation and exploration noise; the envs have their own
     x = build_experiment(cfg)
+    checkpointer = Checkpointer(out, cfg.checkpoint_interval_s)
     try:
-        (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-        if x.subgoals is not None:
-            (out / "subgoals.json").write_text(json.dumps(x.subgoals, indent=1))
+        resume_state = checkpointer.load() if cfg.resume is not None else None
+        if resume_state is None:
+            (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+            if x.subgoals is not None:
+                (out / "subgoals.json").write_text(json.dumps(x.subgoals, indent=1))
         meta = {"seed": cfg.seed, "git_commit": git_commit(), "n_envs": x.env.batch_size.numel(), "runs": x.runs,
                 "workers": x.workers, "torch": torch.__version__}
         logger = make_logger(cfg, out)
         ag = cfg.agent
         trainer = OffPolicyTrainer(x, cfg.epochs, ag.cycles, ag.rollouts_per_cycle, ag.batches, ag.test_rollouts,
                                    logger, cfg.progress)
-        epoch_log = trainer.run()
+        try:
+            epoch_log = trainer.run(checkpointer, resume_state)
+        except Interrupted:
+            trainer.epoch_log.write_csv(out / "epochs.csv.partial")
+            done = max((r["epoch"] for r in trainer.epoch_log.rows), default=0)
+            partial = {"partial": True, "epochs_finished": done, "env_steps": trainer.stats.env_steps,
+                       "resume": f"python -m srs_torchrl.train <the same overrides> resume={out}"}
+            (out / "summary_partial.json").write_text(json.dumps(partial, indent=1))
+            raise
     finally:
         x.env.close()
     epoch_log.write_csv(out / "epochs.csv")
+    (out / "epochs.csv.partial").unlink(missing_ok=True)
+    (out / "summary_partial.json").unlink(missing_ok=True)
     measured = "test_success_rate" if ag.test_rollouts > 0 else "success_rate"
     rates = epoch_log.matrix(measured, x.runs, cfg.epochs)
     m = cfg.env.metrics

@@ -1,13 +1,43 @@
-"""Checkpoints of a training job: everything needed to continue bit-identically on CPU."""
+"""Checkpoints of a training job: everything needed to continue bit-identically on CPU, and the
+stops that write one (SIGINT) or keep the last one (a non-finite value)."""
 from __future__ import annotations
 
 import os
+import signal
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import torch
 
-__all__ = ["Checkpointer", "env_generators"]
+__all__ = ["Checkpointer", "Interrupted", "NonFiniteError", "catch_sigint", "env_generators"]
+
+
+class Interrupted(Exception):
+    """SIGINT stopped the job after its current batch; a checkpoint was written."""
+
+
+class NonFiniteError(FloatingPointError):
+    """A NaN or infinite value appeared in training; the last good checkpoint is kept."""
+
+
+@contextmanager
+def catch_sigint(enabled: bool = True):
+    """Within the block, SIGINT appends to the yielded list instead of raising
+    ``KeyboardInterrupt``, so a trainer can stop at a clean point (after a batch) with a
+    checkpoint. Off the main thread (no signal handling there) the list stays empty."""
+    flag: list = []
+    previous = None
+    if enabled:
+        try:
+            previous = signal.signal(signal.SIGINT, lambda *_: flag.append(True))
+        except ValueError:  # not the main thread
+            previous = None
+    try:
+        yield flag
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
 
 
 def env_generators(env) -> dict[str, torch.Generator]:

@@ -16,13 +16,18 @@ transitions. Each stored transition keeps the subgoal state of both of its ends
 shaped and the env reward, so its shaping stays attached to it; a potential that changes while
 learning (``Potential.stationary`` False: the learned one) has its shaping recomputed at sample
 time from the stored abstract states: ``r = r_env + gamma * Phi(z') - Phi(z)``.
+
+Checkpoints are taken between cycles (every env has just ended an episode, so no env state is
+in flight): networks, targets, optimisers, normaliser, the filled part of the replay buffer,
+the learned potential, the torch RNG and the logs. Fetch episodes start from the same state
+whatever came before (the single-goal reset), so a resumed job is bit-identical on CPU.
 """
 from __future__ import annotations
 
 import csv
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import torch
@@ -35,9 +40,10 @@ from torchrl.objectives import SoftUpdate
 
 from srs_torchrl.agents.ddpg import BaselinesDDPGLoss, ObservationNormalizer
 from srs_torchrl.shaping import SubgoalSeries, SubgoalShaping
+from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError, catch_sigint
 
-__all__ = ["EPOCH_COLUMNS", "EpochLog", "OffPolicyExperiment", "OffPolicyTrainer", "STORED_KEYS", "make_replay_buffer",
-           "recompute_shaping", "stack_runs"]
+__all__ = ["EPOCH_COLUMNS", "EpochLog", "OffPolicyExperiment", "OffPolicyTrainer", "STORED_KEYS", "buffer_state",
+           "load_buffer_state", "make_replay_buffer", "recompute_shaping", "stack_runs"]
 
 log = logging.getLogger(__name__)
 
@@ -77,6 +83,22 @@ def make_replay_buffer(size: int, batch_size: int) -> ReplayBuffer:
     if size < 1 or batch_size < 1:
         raise ValueError(f"buffer_size={size} and batch_size={batch_size} must be >= 1")
     return ReplayBuffer(storage=LazyTensorStorage(int(size)), batch_size=int(batch_size))
+
+
+def buffer_state(buffer: ReplayBuffer) -> dict:
+    """The filled part of a round-robin buffer and its write cursor (not the whole allocation:
+    a ``LazyTensorStorage`` holds ``buffer_size`` slots from its first write)."""
+    n = len(buffer)
+    return {"data": buffer.storage[:n].clone() if n else None, "writer": buffer._writer.state_dict()}
+
+
+def load_buffer_state(buffer: ReplayBuffer, state: dict) -> None:
+    """Refills an empty buffer from :func:`buffer_state`: the same slots in the same places."""
+    if len(buffer):
+        raise ValueError("load_buffer_state needs an empty buffer")
+    if state["data"] is not None:
+        buffer.extend(state["data"])  # slots 0..n-1, as they were stored
+    buffer._writer.load_state_dict(state["writer"])
 
 
 def stack_runs(data: TensorDictBase, runs: int) -> TensorDictBase:
@@ -222,13 +244,17 @@ class OffPolicyTrainer:
         totals = {"loss_value": 0.0, "loss_actor": 0.0, "pred_value": 0.0}
         for _ in range(self.batches):
             out = x.loss(self.sample())
+            for k in ("loss_value", "loss_actor"):
+                if not bool(torch.isfinite(out[k])):
+                    raise NonFiniteError(f"non-finite {k} ({out[k].item()}) at gradient step "
+                                         f"{self.stats.gradient_steps + 1}; the last good checkpoint is kept")
             x.actor_optimizer.zero_grad(set_to_none=True)
             x.critic_optimizer.zero_grad(set_to_none=True)
             (out["loss_value"] + out["loss_actor"]).backward()
             x.critic_optimizer.step()
             x.actor_optimizer.step()
             for k in totals:
-                totals[k] += float(out[k])
+                totals[k] += out[k].detach().item()
             self.stats.gradient_steps += 1
         x.updater.step()
         return {k: v / max(self.batches, 1) for k, v in totals.items()}
@@ -254,64 +280,131 @@ class OffPolicyTrainer:
         episodes = self.test_rollouts * x.workers
         return {k: v / episodes for k, v in sums.items()} if sums else {}
 
+    # -- checkpoints ------------------------------------------------------------------------
+    def _learned_potential(self):
+        shaping = self.x.shaping
+        return shaping.potential if shaping is not None and not shaping.potential.stationary else None
+
+    def state_dict(self, epoch: int, cycles_done: int, sums: dict | None, losses: list) -> dict:
+        """Everything that determines the rest of the job, between two cycles."""
+        x = self.x
+        pot = self._learned_potential()
+        return {
+            "position": (epoch, cycles_done),
+            "sums": None if sums is None else {k: v.clone() for k, v in sums.items()},
+            "losses": list(losses),
+            "epoch_log": {"rows": [dict(r) for r in self.epoch_log.rows],
+                          "extra_columns": list(self.epoch_log.extra_columns)},
+            "stats": asdict(self.stats) | {"wall_s": self._wall_before + time.perf_counter() - self._t0},
+            "torch_rng": torch.get_rng_state(),
+            "loss": x.loss.state_dict(),
+            "explore": x.explore.state_dict(),
+            "actor_optimizer": x.actor_optimizer.state_dict(),
+            "critic_optimizer": x.critic_optimizer.state_dict(),
+            "buffer": buffer_state(x.buffer),
+            "learned_potential": None if pot is None else {k: v.clone() for k, v in pot.named_buffers()},
+        }
+
+    def _restore(self, state: dict) -> tuple[int, int, dict | None, list]:
+        x = self.x
+        x.loss.load_state_dict(state["loss"])
+        x.explore.load_state_dict(state["explore"])  # the normaliser's statistics, the actor, the noise
+        x.actor_optimizer.load_state_dict(state["actor_optimizer"])
+        x.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        load_buffer_state(x.buffer, state["buffer"])
+        pot = self._learned_potential()
+        if pot is not None and state["learned_potential"] is not None:
+            for k, v in state["learned_potential"].items():
+                setattr(pot, k, v.clone())  # values and open segments (sized lazily: assigned, not copied)
+        self.epoch_log.rows = [dict(r) for r in state["epoch_log"]["rows"]]
+        self.epoch_log.extra_columns = list(state["epoch_log"]["extra_columns"])
+        saved = dict(state["stats"])
+        self._wall_before = saved.pop("wall_s")
+        self.stats = TrainStats(**saved)
+        torch.set_rng_state(state["torch_rng"])  # last: building the collector may have drawn from it
+        epoch, cycles_done = state["position"]
+        return epoch, cycles_done, state["sums"], list(state["losses"])
+
     # -- the loop --------------------------------------------------------------------------
-    def run(self) -> EpochLog:
+    def run(self, checkpointer: Checkpointer | None = None, resume: dict | None = None) -> EpochLog:
+        """Trains for ``epochs`` epochs; returns the epoch log.
+
+        With a ``checkpointer``, writes a checkpoint between cycles every ``interval_s`` seconds
+        and on SIGINT (then raises :class:`Interrupted`); ``resume`` is a loaded checkpoint to
+        continue from.
+        """
         x = self.x
         frames = self.n_envs * x.max_steps
+        self._t0, self._wall_before = time.perf_counter(), 0.0
         collector = Collector(x.env, x.explore, frames_per_batch=frames, total_frames=-1, reset_at_each_iter=True)
+        start_epoch, start_cycle, sums, losses = 1, 0, None, []
+        if resume is not None:
+            start_epoch, start_cycle, sums, losses = self._restore(resume)
         bar = None
         if self.progress:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=self.epochs, unit="epoch", desc="epochs", mininterval=2.0)
-        t0 = time.perf_counter()
+            bar = tqdm(total=self.epochs, initial=start_epoch - 1, unit="epoch", desc="epochs", mininterval=2.0)
         batches = iter(collector)
         try:
-            for epoch in range(1, self.epochs + 1):
-                t_epoch, steps_epoch = time.perf_counter(), self.stats.env_steps
-                sums, losses = None, []
-                for _ in range(self.cycles):
-                    t = time.perf_counter()
-                    for _ in range(self.rollouts):
-                        data = next(batches)
-                        stats = self._episode_stats(data)
-                        sums = stats if sums is None else {k: sums[k] + v for k, v in stats.items()}
-                        self._store(data)
-                        self.stats.env_steps += frames
-                        self.stats.train_env_steps += frames
-                    t1 = time.perf_counter()
-                    losses.append(self._learn())
-                    t2 = time.perf_counter()
-                    self.stats.rollout_s += t1 - t
-                    self.stats.learn_s += t2 - t1
-                t = time.perf_counter()
-                test = self._test()
-                self.stats.test_s += time.perf_counter() - t
-                episodes = self.cycles * self.rollouts * x.workers
-                row = {
-                    "success_rate": sums["success"] / episodes,
-                    "test_success_rate": test.get("success", torch.full((x.runs,), float("nan"))),
-                    "subgoals": sums["subgoals"] / episodes,
-                    "test_subgoals": test.get("subgoals", torch.full((x.runs,), float("nan"))),
-                    "env_return": sums["env_return"] / episodes,
-                    "shaped_return": sums["shaped_return"] / episodes,
-                }
-                values = self._potential_values()
-                for k in range(values.shape[1] if values is not None else 0):
-                    row[f"value_node{k}"] = values[:, k]
-                per_run_steps = self.stats.train_env_steps // x.runs
-                self.epoch_log.add(epoch, per_run_steps, row)
-                sps = (self.stats.env_steps - steps_epoch) / max(time.perf_counter() - t_epoch, 1e-9)
-                self._log_epoch(epoch, row, losses, sps)
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(test_success=f"{float(row['test_success_rate'].mean()):.2f}")
+            with catch_sigint(checkpointer is not None) as interrupted:
+                for epoch in range(start_epoch, self.epochs + 1):
+                    t_epoch, steps_epoch = time.perf_counter(), self.stats.env_steps
+                    first = start_cycle if epoch == start_epoch else 0
+                    if first == 0:
+                        sums, losses = None, []
+                    for cycle in range(first, self.cycles):
+                        t = time.perf_counter()
+                        for _ in range(self.rollouts):
+                            data = next(batches)
+                            stats = self._episode_stats(data)
+                            sums = stats if sums is None else {k: sums[k] + v for k, v in stats.items()}
+                            self._store(data)
+                            self.stats.env_steps += frames
+                            self.stats.train_env_steps += frames
+                        t1 = time.perf_counter()
+                        losses.append(self._learn())
+                        t2 = time.perf_counter()
+                        self.stats.rollout_s += t1 - t
+                        self.stats.learn_s += t2 - t1
+                        last_cycle = epoch == self.epochs and cycle == self.cycles - 1
+                        if checkpointer is not None and not last_cycle and (interrupted or checkpointer.due()):
+                            checkpointer.save(self.state_dict(epoch, cycle + 1, sums, losses))
+                            if interrupted:
+                                raise Interrupted(f"interrupted in epoch {epoch} after cycle {cycle + 1}; "
+                                                  f"checkpoint in {checkpointer.path}")
+                    self._end_epoch(epoch, sums, losses, t_epoch, steps_epoch)
+                    if bar is not None:
+                        bar.update(1)
+                        bar.set_postfix(test_success=f"{float(self.epoch_log.rows[-1]['test_success_rate']):.2f}")
         finally:
             collector.shutdown(close_env=False)  # the caller owns the env
             if bar is not None:
                 bar.close()
-        self.stats.wall_s = time.perf_counter() - t0
+        self.stats.wall_s = self._wall_before + time.perf_counter() - self._t0
         return self.epoch_log
+
+    def _end_epoch(self, epoch: int, sums: dict, losses: list, t_epoch: float, steps_epoch: int) -> None:
+        """The epoch's test episodes, then its row of the log and its TensorBoard scalars."""
+        x = self.x
+        t = time.perf_counter()
+        test = self._test()
+        self.stats.test_s += time.perf_counter() - t
+        episodes = self.cycles * self.rollouts * x.workers
+        row = {
+            "success_rate": sums["success"] / episodes,
+            "test_success_rate": test.get("success", torch.full((x.runs,), float("nan"))),
+            "subgoals": sums["subgoals"] / episodes,
+            "test_subgoals": test.get("subgoals", torch.full((x.runs,), float("nan"))),
+            "env_return": sums["env_return"] / episodes,
+            "shaped_return": sums["shaped_return"] / episodes,
+        }
+        values = self._potential_values()
+        for k in range(values.shape[1] if values is not None else 0):
+            row[f"value_node{k}"] = values[:, k]
+        self.epoch_log.add(epoch, self.stats.train_env_steps // x.runs, row)
+        sps = (self.stats.env_steps - steps_epoch) / max(time.perf_counter() - t_epoch, 1e-9)
+        self._log_epoch(epoch, row, losses, sps)
 
     def _potential_values(self) -> torch.Tensor | None:
         shaping = self.x.shaping

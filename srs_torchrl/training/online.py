@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import logging
-import signal
 import time
 from dataclasses import dataclass, field
 
@@ -11,18 +10,13 @@ from tensordict import TensorDict
 from torchrl.collectors import Collector
 
 from srs_torchrl.training.builders import Experiment
-from srs_torchrl.training.checkpoint import Checkpointer, env_generators
+from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError, catch_sigint, \
+    env_generators
 from srs_torchrl.training.episode_log import EpisodeLog
 
 __all__ = ["OnlineTrainer", "TrainStats", "Interrupted", "NonFiniteError"]
 
 
-class Interrupted(Exception):
-    """SIGINT stopped the job after its current batch; a checkpoint was written."""
-
-
-class NonFiniteError(FloatingPointError):
-    """A NaN or infinite value appeared in training; the last good checkpoint is kept."""
 
 log = logging.getLogger(__name__)
 
@@ -153,79 +147,71 @@ class OnlineTrainer:
         pending = None  # the last transition of the previous batch, waiting for its a'
         if resume is not None:
             episodes_done, pending = self._restore(resume, collector)
-        interrupted = []
-        previous_handler = None
-        if checkpointer is not None:
+        with catch_sigint(checkpointer is not None) as interrupted:
+            bar = None
+            if self.progress:
+                from tqdm.auto import tqdm
+
+                bar = tqdm(total=n * budget, initial=int(episodes_done.clamp(max=budget).sum()), unit="ep",
+                           desc="episodes", smoothing=0.05, mininterval=2.0)
+            shaped = "env_reward" in x.env.reward_keys
+            window_steps: list[torch.Tensor] = []
+            t0 = t_log = time.perf_counter()
+            steps_at_log = 0
+
+            def per_env_step(t: torch.Tensor, batch_dims: int) -> torch.Tensor:
+                return t.reshape(n, k, *t.shape[batch_dims:])  # keeps an observation's own dims (pinball: 4)
+
             try:
-                previous_handler = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
-            except ValueError:  # not the main thread: no SIGINT handling
-                previous_handler = None
-        bar = None
-        if self.progress:
-            from tqdm.auto import tqdm
-
-            bar = tqdm(total=n * budget, initial=int(episodes_done.clamp(max=budget).sum()), unit="ep",
-                       desc="episodes", smoothing=0.05, mininterval=2.0)
-        shaped = "env_reward" in x.env.reward_keys
-        window_steps: list[torch.Tensor] = []
-        t0 = t_log = time.perf_counter()
-        steps_at_log = 0
-
-        def per_env_step(t: torch.Tensor, batch_dims: int) -> torch.Tensor:
-            return t.reshape(n, k, *t.shape[batch_dims:])  # keeps an observation's own dims (pinball: 4)
-
-        try:
-            for data in collector:
-                nxt = data.get("next")
-                done = nxt.get("done").reshape(n, k)
-                terminated = nxt.get("terminated").reshape(n, k)
-                # Episode index (0-based) each step belongs to; learn while it is within the budget.
-                ep_idx = episodes_done.unsqueeze(-1) + done.long().cumsum(-1) - done.long()
-                learn = ep_idx < budget
-                cur = {
-                    "observation": per_env_step(data.get("observation"), data.batch_dims),
-                    "action": data.get("action").reshape(n, k),
-                    "next_observation": per_env_step(nxt.get("observation"), data.batch_dims),
-                    "reward": nxt.get("reward").reshape(n, k),
-                    "terminated": terminated,
-                    "truncated": done & ~terminated,
-                    "learn": learn,
-                }
-                if pending is None:
-                    steps = {key: v[:, :-1] for key, v in cur.items()}
-                    next_action = cur["action"][:, 1:]
-                else:
-                    steps = {key: torch.cat([pending[key], v[:, :-1]], 1) for key, v in cur.items()}
-                    next_action = cur["action"]
-                pending = {key: v[:, -1:].clone() for key, v in cur.items()}
-                if steps["action"].shape[1] > 0:
-                    self._update(steps, next_action)
-                self._log_episodes(nxt, done, ep_idx, learn, shaped, window_steps, bar)
-                episodes_done += done.long().sum(-1)
-                self.stats.iterations += 1
-                self.stats.env_steps += n * k
-                if self.logger is not None and self.stats.iterations % self.log_interval == 0:
-                    now = time.perf_counter()
-                    self._log_scalars(window_steps, (self.stats.env_steps - steps_at_log) / max(now - t_log, 1e-9))
-                    window_steps.clear()
-                    t_log, steps_at_log = now, self.stats.env_steps
-                if bool((episodes_done >= budget).all()):
-                    # The last transitions end episodes (terminated or truncated): a' is not
-                    # needed or is drawn afresh, so they are learned from now, not dropped.
-                    if bool(pending["learn"].any()):
-                        self._update(pending, pending["action"])
-                    break
-                if checkpointer is not None and (interrupted or checkpointer.due()):
-                    checkpointer.save(self.state_dict(collector, episodes_done, pending))
-                    if interrupted:
-                        raise Interrupted(f"interrupted after {self.stats.env_steps} env steps; checkpoint in "
-                                          f"{checkpointer.path}")
-        finally:
-            if previous_handler is not None:
-                signal.signal(signal.SIGINT, previous_handler)
-            collector.shutdown()
-            if bar is not None:
-                bar.close()
+                for data in collector:
+                    nxt = data.get("next")
+                    done = nxt.get("done").reshape(n, k)
+                    terminated = nxt.get("terminated").reshape(n, k)
+                    # Episode index (0-based) each step belongs to; learn while it is within the budget.
+                    ep_idx = episodes_done.unsqueeze(-1) + done.long().cumsum(-1) - done.long()
+                    learn = ep_idx < budget
+                    cur = {
+                        "observation": per_env_step(data.get("observation"), data.batch_dims),
+                        "action": data.get("action").reshape(n, k),
+                        "next_observation": per_env_step(nxt.get("observation"), data.batch_dims),
+                        "reward": nxt.get("reward").reshape(n, k),
+                        "terminated": terminated,
+                        "truncated": done & ~terminated,
+                        "learn": learn,
+                    }
+                    if pending is None:
+                        steps = {key: v[:, :-1] for key, v in cur.items()}
+                        next_action = cur["action"][:, 1:]
+                    else:
+                        steps = {key: torch.cat([pending[key], v[:, :-1]], 1) for key, v in cur.items()}
+                        next_action = cur["action"]
+                    pending = {key: v[:, -1:].clone() for key, v in cur.items()}
+                    if steps["action"].shape[1] > 0:
+                        self._update(steps, next_action)
+                    self._log_episodes(nxt, done, ep_idx, learn, shaped, window_steps, bar)
+                    episodes_done += done.long().sum(-1)
+                    self.stats.iterations += 1
+                    self.stats.env_steps += n * k
+                    if self.logger is not None and self.stats.iterations % self.log_interval == 0:
+                        now = time.perf_counter()
+                        self._log_scalars(window_steps, (self.stats.env_steps - steps_at_log) / max(now - t_log, 1e-9))
+                        window_steps.clear()
+                        t_log, steps_at_log = now, self.stats.env_steps
+                    if bool((episodes_done >= budget).all()):
+                        # The last transitions end episodes (terminated or truncated): a' is not
+                        # needed or is drawn afresh, so they are learned from now, not dropped.
+                        if bool(pending["learn"].any()):
+                            self._update(pending, pending["action"])
+                        break
+                    if checkpointer is not None and (interrupted or checkpointer.due()):
+                        checkpointer.save(self.state_dict(collector, episodes_done, pending))
+                        if interrupted:
+                            raise Interrupted(f"interrupted after {self.stats.env_steps} env steps; checkpoint in "
+                                              f"{checkpointer.path}")
+            finally:
+                collector.shutdown()
+                if bar is not None:
+                    bar.close()
         self.stats.wall_s = self._wall_before + time.perf_counter() - t0
         return self.episode_log
 

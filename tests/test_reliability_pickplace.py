@@ -1,0 +1,108 @@
+"""Pick-and-place checkpoints: SIGKILL or SIGINT between cycles, then resume, bit-identically."""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+pytest.importorskip("gymnasium_robotics")
+
+from srs_torchrl.training.offpolicy import buffer_state, load_buffer_state, make_replay_buffer  # noqa: E402
+
+# HSRS: the learned potential's state is part of the checkpoint too
+JOB = ["env=pickplace", "shaping=hsrs", "runs=2", "epochs=4", "env.workers=1", "env.parallel=false",
+       "agent.cycles=3", "agent.rollouts_per_cycle=1", "agent.batches=2", "agent.test_rollouts=1",
+       "agent.buffer_size=400", "agent.batch_size=32", "agent.hidden=16", "env.range_episodes=2", "progress=false",
+       "logger=none"]
+
+
+def cmd(*args):
+    return [sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", *args]
+
+
+def train(*args):
+    return subprocess.run(cmd(*args), capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    job = tmp_path_factory.mktemp("ref") / "job"
+    r = train(*JOB, f"hydra.run.dir={job}")
+    assert r.returncode == 0, r.stderr[-2000:]
+    return job
+
+
+def start_and_stop(job: Path, sig) -> subprocess.Popen:
+    p = subprocess.Popen(cmd(*JOB, "checkpoint_interval_s=0", f"hydra.run.dir={job}"), stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 180
+    while not (job / "ckpt" / "last.pt").exists():
+        assert p.poll() is None, p.communicate()[1][-2000:]
+        assert time.time() < deadline
+        time.sleep(0.05)
+    time.sleep(0.3)
+    p.send_signal(sig)
+    p.wait(timeout=120)
+    return p
+
+
+def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):
+    job = tmp_path / "job"
+    p = start_and_stop(job, signal.SIGKILL)
+    assert p.returncode == -signal.SIGKILL
+    assert not (job / "epochs.csv").exists()
+    state = torch.load(job / "ckpt" / "last.pt", weights_only=False)
+    assert state["position"] != (4, 3)  # stopped before the end
+    r = train(*JOB, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (job / "epochs.csv").read_bytes() == (reference / "epochs.csv").read_bytes()
+    ref, res = (json.loads((d / "summary.json").read_text()) for d in (reference, job))
+    assert res["env_steps"] == ref["env_steps"] and res["gradient_steps"] == ref["gradient_steps"]
+
+
+def test_sigint_writes_checkpoint_and_partial_log_then_resumes(reference, tmp_path):
+    job = tmp_path / "job"
+    p = start_and_stop(job, signal.SIGINT)
+    assert p.returncode == 130, p.stderr.read()[-2000:] if p.stderr else ""
+    partial = json.loads((job / "summary_partial.json").read_text())
+    assert partial["partial"] and 0 <= partial["epochs_finished"] < 4 and "resume=" in partial["resume"]
+    assert (job / "epochs.csv.partial").exists() and not (job / "summary.json").exists()
+    r = train(*JOB, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (job / "epochs.csv").read_bytes() == (reference / "epochs.csv").read_bytes()
+    assert not (job / "summary_partial.json").exists() and not (job / "epochs.csv.partial").exists()
+
+
+def test_resume_refuses_another_config(reference, tmp_path):
+    job = tmp_path / "job"
+    start_and_stop(job, signal.SIGKILL)
+    r = train(*[a for a in JOB if not a.startswith("agent.batches")], "agent.batches=3", f"resume={job}",
+              f"hydra.run.dir={tmp_path / 'x'}")
+    assert r.returncode == 2 and "belongs to another config" in r.stderr and "agent.batches" in r.stderr
+
+
+def test_buffer_state_round_trip_after_wrapping_around():
+    """The saved buffer refills the same slots and the writer continues where it was."""
+    full = make_replay_buffer(5, 2)
+    for i in range(7):  # 7 writes into 5 slots: slots 0, 1 overwritten, cursor at 2
+        full.extend(TensorDict({"x": torch.full((1, 3), float(i))}, [1, 3]))
+    state = buffer_state(full)
+    again = make_replay_buffer(5, 2)
+    load_buffer_state(again, state)
+    assert len(again) == 5 and torch.equal(again.storage[:5]["x"], full.storage[:5]["x"])
+    for rb in (full, again):
+        rb.extend(TensorDict({"x": torch.full((1, 3), 9.0)}, [1, 3]))
+    assert torch.equal(again.storage[:5]["x"], full.storage[:5]["x"])
+    assert again.storage[:5]["x"][:, 0].tolist() == [5.0, 6.0, 9.0, 3.0, 4.0]
+    with pytest.raises(ValueError, match="empty buffer"):
+        load_buffer_state(again, state)
+    empty = make_replay_buffer(5, 2)
+    load_buffer_state(empty, buffer_state(make_replay_buffer(5, 2)))
+    assert len(empty) == 0
