@@ -87,32 +87,21 @@ class Job:
     measure: str = "steps"  # a key of MEASURES
 
 
-def _read_episodes(path: Path, episodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _read_curves(path: Path, length: int, index: str, value: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``[runs, length]`` of column ``value`` by run and ``index`` (1-based: episode or epoch),
+    whether each episode reached the goal (``terminated``; epoch logs: always), and each run's series."""
     with path.open(newline="") as f:
         rows = list(csv.DictReader(f))
     run = np.array([int(r["run"]) for r in rows])
-    ep = np.array([int(r["episode"]) for r in rows]) - 1
+    at = np.array([int(r[index]) for r in rows]) - 1
     n = run.max() + 1 if rows else 0
-    steps = np.full((n, episodes), np.nan)
-    goal = np.zeros((n, episodes), dtype=bool)
+    curve = np.full((n, length), np.nan)
+    goal = np.ones((n, length), dtype=bool)
     series = np.full(n, -1)
-    steps[run, ep] = [float(r["steps"]) for r in rows]
-    goal[run, ep] = [r.get("terminated", "1") == "1" for r in rows]
+    curve[run, at] = [float(r[value]) for r in rows]
+    goal[run, at] = [r.get("terminated", "1") == "1" for r in rows]
     series[run] = [int(r["series"]) for r in rows]
-    return steps, goal, series
-
-
-def _read_epochs(path: Path, epochs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    with path.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    run = np.array([int(r["run"]) for r in rows])
-    ep = np.array([int(r["epoch"]) for r in rows]) - 1
-    n = run.max() + 1 if rows else 0
-    rate = np.full((n, epochs), np.nan)
-    series = np.full(n, -1)
-    rate[run, ep] = [float(r["test_success_rate"]) for r in rows]
-    series[run] = [int(r["series"]) for r in rows]
-    return rate, np.ones_like(rate, dtype=bool), series
+    return curve, goal, series
 
 
 def find_jobs(paths: list[str | Path]) -> list[Job]:
@@ -129,10 +118,12 @@ def find_jobs(paths: list[str | Path]) -> list[Job]:
             cfg = yaml.safe_load((d / "config.yaml").read_text())
             if (d / "episodes.csv").is_file():
                 measure, name = "steps", "episodes.csv"
-                curve, goal, series = _read_episodes(d / name, int(cfg["episodes"]))
+                curve, goal, series = _read_curves(d / name, int(cfg["episodes"]), "episode", "steps")
             elif (d / "epochs.csv").is_file():
                 measure, name = "success", "epochs.csv"
-                curve, goal, series = _read_epochs(d / name, int(cfg["epochs"]))
+                # the rate the job summarised: test episodes, or training ones where it ran none
+                column = json.loads(summary.read_text()).get("measured", "test_success_rate")
+                curve, goal, series = _read_curves(d / name, int(cfg["epochs"]), "epoch", column)
             else:
                 continue
             if np.isnan(curve).any():

@@ -1,7 +1,6 @@
 """notebooks/analysis.ipynb runs top to bottom on a tiny real job."""
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path

@@ -4,21 +4,16 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
+from entrypoints import start_and_stop, train
 
 JOB = ["runs=1", "episodes=20", "env.max_steps=100", "progress=false", "logger=none"]
 
 
-def cmd(*args):
-    return [sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", *args]
-
-
-def train(*args):
-    return subprocess.run(cmd(*args), capture_output=True, text=True, timeout=600)
+def start(job: Path, sig) -> subprocess.Popen:
+    return start_and_stop(job, sig, *JOB, "checkpoint_interval_s=0.2", after_s=0.5)
 
 
 @pytest.fixture(scope="module")
@@ -29,23 +24,9 @@ def reference(tmp_path_factory):
     return job
 
 
-def start_and_stop(job: Path, sig) -> subprocess.Popen:
-    p = subprocess.Popen(cmd(*JOB, "checkpoint_interval_s=0.2", f"hydra.run.dir={job}"),
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 120
-    while not (job / "ckpt" / "last.pt").exists():
-        assert p.poll() is None, p.communicate()[1][-2000:]
-        assert time.time() < deadline
-        time.sleep(0.1)
-    time.sleep(0.5)  # some way into the job, between checkpoints
-    p.send_signal(sig)
-    p.wait(timeout=120)
-    return p
-
-
 def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):
     job = tmp_path / "job"
-    p = start_and_stop(job, signal.SIGKILL)
+    p = start(job, signal.SIGKILL)
     assert p.returncode == -signal.SIGKILL
     assert not (job / "episodes.csv").exists()
     r = train(*JOB, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
@@ -55,7 +36,7 @@ def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):
 
 def test_sigint_writes_checkpoint_and_partial_summary_then_resumes(reference, tmp_path):
     job = tmp_path / "job"
-    p = start_and_stop(job, signal.SIGINT)
+    p = start(job, signal.SIGINT)
     assert p.returncode == 130, p.stderr.read()[-2000:] if p.stderr else ""
     partial = json.loads((job / "summary_partial.json").read_text())
     assert partial["partial"] and len(partial["episodes_finished_per_run"]) == 10
@@ -68,7 +49,7 @@ def test_sigint_writes_checkpoint_and_partial_summary_then_resumes(reference, tm
 
 def test_resume_refuses_another_config_and_non_job_dirs(reference, tmp_path):
     job = tmp_path / "job"
-    start_and_stop(job, signal.SIGKILL)
+    start(job, signal.SIGKILL)
     before = sorted(p.name for p in job.iterdir())
     r = train(*JOB, "seed=5", f"resume={job}", f"hydra.run.dir={tmp_path / 'x'}")
     assert r.returncode == 2 and "belongs to another config" in r.stderr and "seed" in r.stderr

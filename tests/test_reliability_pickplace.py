@@ -4,12 +4,11 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 import torch
+from entrypoints import start_and_stop, train
 from tensordict import TensorDict
 
 pytest.importorskip("gymnasium_robotics")
@@ -23,12 +22,8 @@ JOB = ["env=pickplace", "shaping=hsrs", "runs=2", "epochs=4", "env.workers=1", "
        "logger=none"]
 
 
-def cmd(*args):
-    return [sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", *args]
-
-
-def train(*args):
-    return subprocess.run(cmd(*args), capture_output=True, text=True, timeout=600)
+def start(job: Path, sig) -> subprocess.Popen:
+    return start_and_stop(job, sig, *JOB, "checkpoint_interval_s=0")
 
 
 @pytest.fixture(scope="module")
@@ -39,23 +34,9 @@ def reference(tmp_path_factory):
     return job
 
 
-def start_and_stop(job: Path, sig) -> subprocess.Popen:
-    p = subprocess.Popen(cmd(*JOB, "checkpoint_interval_s=0", f"hydra.run.dir={job}"), stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 180
-    while not (job / "ckpt" / "last.pt").exists():
-        assert p.poll() is None, p.communicate()[1][-2000:]
-        assert time.time() < deadline
-        time.sleep(0.05)
-    time.sleep(0.3)
-    p.send_signal(sig)
-    p.wait(timeout=120)
-    return p
-
-
 def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):
     job = tmp_path / "job"
-    p = start_and_stop(job, signal.SIGKILL)
+    p = start(job, signal.SIGKILL)
     assert p.returncode == -signal.SIGKILL
     assert not (job / "epochs.csv").exists()
     state = torch.load(job / "ckpt" / "last.pt", weights_only=False)
@@ -69,7 +50,7 @@ def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):
 
 def test_sigint_writes_checkpoint_and_partial_log_then_resumes(reference, tmp_path):
     job = tmp_path / "job"
-    p = start_and_stop(job, signal.SIGINT)
+    p = start(job, signal.SIGINT)
     assert p.returncode == 130, p.stderr.read()[-2000:] if p.stderr else ""
     partial = json.loads((job / "summary_partial.json").read_text())
     assert partial["partial"] and 0 <= partial["epochs_finished"] < 4 and "resume=" in partial["resume"]
@@ -82,7 +63,7 @@ def test_sigint_writes_checkpoint_and_partial_log_then_resumes(reference, tmp_pa
 
 def test_resume_refuses_another_config(reference, tmp_path):
     job = tmp_path / "job"
-    start_and_stop(job, signal.SIGKILL)
+    start(job, signal.SIGKILL)
     r = train(*[a for a in JOB if not a.startswith("agent.batches")], "agent.batches=3", f"resume={job}",
               f"hydra.run.dir={tmp_path / 'x'}")
     assert r.returncode == 2 and "belongs to another config" in r.stderr and "agent.batches" in r.stderr

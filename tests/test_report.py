@@ -3,12 +3,10 @@ from __future__ import annotations
 
 import csv
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from entrypoints import run_module, run_ok
 import torch
 
 from srs_torchrl.metrics import moving_average, time_to_threshold
@@ -80,16 +78,10 @@ def test_time_to_threshold_on_constructed_curves():
 
 
 # -- the report on a tiny real multirun -----------------------------------------------------
-def run(*args):
-    r = subprocess.run([sys.executable, "-W", "ignore", *args], capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return r
-
-
 @pytest.fixture(scope="module")
 def tiny_sweep(tmp_path_factory):
     sweep = tmp_path_factory.mktemp("sweep")
-    run("-m", "srs_torchrl.train", "-m", "shaping=none,hsrs,nrs", "runs=3", "episodes=6", "env.max_steps=150",
+    run_ok("srs_torchrl.train", "-m", "shaping=none,hsrs,nrs", "runs=3", "episodes=6", "env.max_steps=150",
         "env.metrics.asymptotic_window=2", "progress=false", "logger=none", f"hydra.sweep.dir={sweep}")
     return sweep
 
@@ -107,7 +99,7 @@ def independent_ttt(rows, threshold):
 
 def test_report_cells_are_computed_from_the_episode_files(tiny_sweep, tmp_path):
     out = tmp_path / "report"
-    r = run("-m", "srs_torchrl.report", str(tiny_sweep), "--out", str(out))
+    r = run_ok("srs_torchrl.report", str(tiny_sweep), "--out", str(out))
     assert "Time to threshold" in r.stdout and "SARSA" in r.stdout
     for f in ("report.md", "time_to_threshold.csv", "asymptotic.csv", "tests.csv",
               "learning_curves_fourrooms.png", "kaplan_meier_fourrooms.png", "subgoals_fourrooms.png"):
@@ -143,15 +135,14 @@ def test_report_cells_are_computed_from_the_episode_files(tiny_sweep, tmp_path):
 
 
 def test_report_rejects_a_directory_without_jobs(tmp_path):
-    r = subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.report", str(tmp_path)],
-                       capture_output=True, text=True, timeout=120)
+    r = run_module("srs_torchrl.report", str(tmp_path), timeout=120)
     assert r.returncode == 2 and "no finished job" in r.stderr
 
 
 def test_submitit_local_launcher(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     sweep = tmp_path / "sweep"
-    run("-m", "srs_torchrl.train", "-m", "shaping=none,hsrs", "hydra/launcher=submitit_local",
+    run_ok("srs_torchrl.train", "-m", "shaping=none,hsrs", "hydra/launcher=submitit_local",
         "hydra.launcher.timeout_min=10", "runs=1", "episodes=2", "env.max_steps=30", "progress=false", "logger=none",
         f"hydra.sweep.dir={sweep}")
     assert len(list(sweep.glob("*/summary.json"))) == 2
@@ -161,6 +152,6 @@ def test_submitit_local_launcher(tmp_path):
 def test_every_experiment_preset_runs_on_a_tiny_budget(tmp_path):
     sweep = tmp_path / "sweep"
     # the epoch-budget preset (paper_pickplace) runs in tests/test_report_pickplace.py
-    run("-m", "srs_torchrl.train", "-m", "experiment=glob(*,exclude=*pickplace)", "runs=1", "episodes=2", "env.max_steps=30",
-        "progress=false", "logger=none", f"hydra.sweep.dir={sweep}")
+    run_ok("srs_torchrl.train", "-m", "experiment=glob(*,exclude=*pickplace)", "runs=1", "episodes=2",
+           "env.max_steps=30", "progress=false", "logger=none", f"hydra.sweep.dir={sweep}")
     assert list(sweep.glob("*/summary.json"))

@@ -3,11 +3,10 @@ from __future__ import annotations
 
 import csv
 import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from entrypoints import run_ok
 
 pytest.importorskip("gymnasium_robotics")
 
@@ -17,16 +16,10 @@ TINY = ["runs=2", "epochs=3", "env.workers=1", "env.parallel=false", "agent.cycl
         "logger=none"]
 
 
-def run(*args):
-    r = subprocess.run([sys.executable, "-W", "ignore", *args], capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return r
-
-
 @pytest.fixture(scope="module")
 def pickplace_sweep(tmp_path_factory):
     sweep = tmp_path_factory.mktemp("pp_sweep")
-    run("-m", "srs_torchrl.train", "experiment=paper_pickplace", *TINY, f"hydra.sweep.dir={sweep}")
+    run_ok("srs_torchrl.train", "experiment=paper_pickplace", *TINY, f"hydra.sweep.dir={sweep}")
     return sweep
 
 
@@ -51,7 +44,7 @@ def test_report_reads_epoch_jobs_with_the_papers_success_tables(pickplace_sweep,
     rewrite_rates(jobs["none"], [[0.0, 0.3, 0.5], [0.2, 0.1, 0.3]])
     rewrite_rates(jobs["hsrs"], [[0.9, 0.9, 1.0], [0.0, 0.0, 0.0]])
     out = tmp_path / "report"
-    r = run("-m", "srs_torchrl.report", str(sweep), "--out", str(out))
+    r = run_ok("srs_torchrl.report", str(sweep), "--out", str(out))
     assert "## pickplace" in r.stdout and "test success rate" in r.stdout and "DDPG" in r.stdout
     for f in ("report.md", "time_to_threshold.csv", "asymptotic.csv", "tests.csv", "learning_curves_pickplace.png",
               "kaplan_meier_pickplace.png"):
@@ -76,7 +69,7 @@ def test_report_cells_match_the_jobs_own_summaries(pickplace_sweep, tmp_path):
     import json
 
     out = tmp_path / "report"
-    run("-m", "srs_torchrl.report", str(pickplace_sweep), "--out", str(out), "--no-figures")
+    run_ok("srs_torchrl.report", str(pickplace_sweep), "--out", str(out), "--no-figures")
     ttt = {(c["method"], c["threshold"]): c for c in csv.DictReader((out / "time_to_threshold.csv").open())}
     names = {"none": "DDPG", "hsrs": "HSRS", "rsrs": "RSRS", "nrs": "NRS"}
     for job in pickplace_sweep.iterdir():

@@ -8,7 +8,6 @@ from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs import (
     Compose,
     ParallelEnv,
-    RewardSum,
     SerialEnv,
     StepCounter,
     TransformedEnv,
@@ -233,7 +232,7 @@ def test_partial_order_rejects_cycles():
 
 
 def test_works_on_a_gym_env():
-    gym = pytest.importorskip("gymnasium")
+    pytest.importorskip("gymnasium")
     from torchrl.envs import GymEnv
 
     env = TransformedEnv(
