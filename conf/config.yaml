@@ -2,9 +2,9 @@
 # line (`runs=10 episodes=200 shaping.eta=0.1 env.max_steps=500`), every group by name.
 defaults:
   - train_schema          # the TrainConfig dataclass: unknown keys and wrong types fail here
+  - shaping: hsrs         # none | hsrs | rsrs | nrs (a domain without subgoals, fetchreach, overrides it to none)
   - env: fourrooms        # the domain and its paper settings: fourrooms | pinball | pickplace (| fetchreach)
   - agent: ${env}         # the domain's learner (fourrooms -> sarsa, pinball -> actor_critic, pickplace -> ddpg)
-  - shaping: hsrs         # none | hsrs | rsrs | nrs
   - logger: tensorboard   # tensorboard | none
   - experiment: null      # presets that change several groups: fourrooms_authors, pinball_authors
   - _self_

@@ -213,22 +213,23 @@ def build_report(jobs: list[Job]) -> dict:
         dom = {"thresholds": thresholds, "smoothing": window, "measure": first.measure, "methods": {}, "tests": []}
         ttt_by, asym_by = {}, {}
         for label, js in groups.items():
-            steps = np.concatenate([j.curve for j in js])
+            curve = np.concatenate([j.curve for j in js])
             goal = np.concatenate([j.reached_goal for j in js])
-            horizon = steps.shape[1]
+            horizon = curve.shape[1]
             w = min(asym_window, horizon)
-            ttt = time_to_threshold(steps, goal, thresholds, window, first.measure)
-            asym = steps[:, -w:].mean(1)
+            ttt = time_to_threshold(curve, goal, thresholds, window, first.measure)
+            asym = curve[:, -w:].mean(1)
             ttt_by[label], asym_by[label] = ttt, asym
             method = js[0].method
             paper_name = PAPER_METHOD_NAMES.get(env, {}).get(method)
             if method != "none" and not math.isclose(js[0].eta, PAPER_ETA.get(env, {}).get(method, math.nan)):
                 paper_name = None  # not the paper's setting: no paper number to compare with
             dom["methods"][label] = {
-                "method": method, "eta": js[0].eta, "jobs": [str(j.path) for j in js], "runs": steps.shape[0],
-                "horizon": horizon, "unit": measure.unit, "asymptotic_window": f"{measure.unit}s {horizon - w + 1}-{horizon}",
-                "curve_mean": steps.mean(0), "curve_sem": steps.std(0, ddof=1) / math.sqrt(steps.shape[0])
-                if steps.shape[0] > 1 else np.zeros(horizon),
+                "method": method, "eta": js[0].eta, "jobs": [str(j.path) for j in js], "runs": curve.shape[0],
+                "horizon": horizon, "unit": measure.unit,
+                "asymptotic_window": f"{measure.unit}s {horizon - w + 1}-{horizon}",
+                "curve_mean": curve.mean(0), "curve_sem": curve.std(0, ddof=1) / math.sqrt(curve.shape[0])
+                if curve.shape[0] > 1 else np.zeros(horizon),
                 "ttt": {
                     f"{thr:g}": {
                         "mean_sd": _mean_sd(ttt[:, i]), "never": int(np.isnan(ttt[:, i]).sum()),

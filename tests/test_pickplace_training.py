@@ -49,6 +49,18 @@ def test_paper_defaults_compose():
     assert nrs.shaping.potential == "naive" and four.shaping.potential == "counter"  # other domains unchanged
 
 
+def test_fetchreach_sanity_preset_composes():
+    """env=fetchreach is the measured sanity job: no subgoals, uniformly random behaviour."""
+    with initialize_config_dir(CONF_DIR, version_base="1.3"):
+        cfg = compose("config", overrides=["env=fetchreach", "output_dir=/tmp/unused"])
+        named = compose("config", overrides=["env=fetchreach", "shaping=nrs", "output_dir=/tmp/unused"])
+    OmegaConf.resolve(cfg)
+    assert cfg.shaping.name == "none" and named.shaping.name == "nrs"  # the command line still wins
+    assert (cfg.runs, cfg.env.workers, cfg.env.parallel, cfg.epochs) == (4, 2, False, 16)
+    assert (cfg.agent.random_eps, cfg.agent.cycles, cfg.agent.test_rollouts) == (1.0, 10, 5)
+    assert (cfg.agent.noise_eps, cfg.agent.batches, cfg.agent.gamma) == (0.2, 40, 0.98)  # Baselines' otherwise
+
+
 def collect(trainer, batches=2):
     """Runs the trainer's own collection and storage for ``batches`` rollouts; returns the raw data."""
     from torchrl.collectors import Collector

@@ -4,6 +4,7 @@
 # (24,000 env steps per run) with the behaviour policy of agent/fetchreach.yaml.
 defaults:
   - pickplace
+  - override /shaping@_global_.shaping: none   # no subgoals for this task; shaping=<option> on the command line still wins
   - _self_
 
 name: fetchreach
