@@ -13,7 +13,8 @@ from tensordict import TensorDict
 
 pytest.importorskip("gymnasium_robotics")
 
-from srs_torchrl.training.offpolicy import buffer_state, load_buffer_state, make_replay_buffer  # noqa: E402
+from srs_torchrl.training.buffer_checkpoint import BufferCheckpoint  # noqa: E402
+from srs_torchrl.training.offpolicy import make_replay_buffer  # noqa: E402
 
 # HSRS: the learned potential's state is part of the checkpoint too
 JOB = ["env=pickplace", "shaping=hsrs", "runs=2", "epochs=4", "env.workers=1", "env.parallel=false",
@@ -69,21 +70,58 @@ def test_resume_refuses_another_config(reference, tmp_path):
     assert r.returncode == 2 and "belongs to another config" in r.stderr and "agent.batches" in r.stderr
 
 
-def test_buffer_state_round_trip_after_wrapping_around():
-    """The saved buffer refills the same slots and the writer continues where it was."""
-    full = make_replay_buffer(5, 2)
-    for i in range(7):  # 7 writes into 5 slots: slots 0, 1 overwritten, cursor at 2
-        full.extend(TensorDict({"x": torch.full((1, 3), float(i))}, [1, 3]))
-    state = buffer_state(full)
+def fill(rb, values):
+    for v in values:
+        rb.extend(TensorDict({"x": torch.full((1, 3), float(v))}, [1, 3]))
+
+
+def test_buffer_checkpoint_is_incremental_and_survives_wrapping_around(tmp_path):
+    """Chunks hold only new transitions; a restored buffer has the same slots, cursor and length."""
+    rb = make_replay_buffer(5, 2)
+    ck = BufferCheckpoint(tmp_path, rb)
+    fill(rb, range(3))
+    m1 = ck.save()
+    assert [c["n"] for c in m1["chunks"]] == [3]
+    fill(rb, range(3, 7))  # 7 writes into 5 slots: slots 0, 1 overwritten, cursor at 2
+    m2 = ck.save()
+    assert [(c["start"], c["n"]) for c in m2["chunks"]] == [(0, 3), (3, 4)]  # only the new 4 written
+    ck.prune()
     again = make_replay_buffer(5, 2)
-    load_buffer_state(again, state)
-    assert len(again) == 5 and torch.equal(again.storage[:5]["x"], full.storage[:5]["x"])
-    for rb in (full, again):
-        rb.extend(TensorDict({"x": torch.full((1, 3), 9.0)}, [1, 3]))
-    assert torch.equal(again.storage[:5]["x"], full.storage[:5]["x"])
-    assert again.storage[:5]["x"][:, 0].tolist() == [5.0, 6.0, 9.0, 3.0, 4.0]
+    BufferCheckpoint(tmp_path, again).load(m2)
+    assert len(again) == 5 and again.storage[:5]["x"][:, 0].tolist() == [5.0, 6.0, 2.0, 3.0, 4.0]
+    fill(again, [9])
+    fill(rb, [9])
+    assert torch.equal(again.storage[:5]["x"], rb.storage[:5]["x"])  # the writer continues where it was
+    # writes 8..11 overwrite every slot of both earlier chunks: they leave the manifest, their files go
+    fill(rb, range(10, 14))
+    m3 = ck.save()
+    assert [(c["start"], c["n"]) for c in m3["chunks"]] == [(7, 5)]
+    assert (tmp_path / "buffer_0_3.pt").exists()  # until the checkpoint that drops it is in place
+    ck.prune()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["buffer_7_12.pt"]
+    again = make_replay_buffer(5, 2)
+    BufferCheckpoint(tmp_path, again).load(m3)
+    assert torch.equal(again.storage[:5]["x"], rb.storage[:5]["x"])
     with pytest.raises(ValueError, match="empty buffer"):
-        load_buffer_state(again, state)
+        BufferCheckpoint(tmp_path, again).load(m3)
+    with pytest.raises(ValueError, match="slots"):
+        BufferCheckpoint(tmp_path, make_replay_buffer(6, 2)).load(m3)
     empty = make_replay_buffer(5, 2)
-    load_buffer_state(empty, buffer_state(make_replay_buffer(5, 2)))
+    nothing = BufferCheckpoint(tmp_path / "none", make_replay_buffer(5, 2)).save()
+    BufferCheckpoint(tmp_path / "none", empty).load(nothing)
     assert len(empty) == 0
+
+
+def test_buffer_checkpoint_drops_chunks_a_killed_job_wrote_after_its_checkpoint(tmp_path):
+    rb = make_replay_buffer(5, 2)
+    ck = BufferCheckpoint(tmp_path, rb)
+    fill(rb, range(2))
+    manifest = ck.save()
+    fill(rb, range(2, 4))
+    ck.save()  # a chunk whose checkpoint was never written
+    again = make_replay_buffer(5, 2)
+    BufferCheckpoint(tmp_path, again).load(manifest)
+    assert len(again) == 2 and sorted(p.name for p in tmp_path.iterdir()) == ["buffer_0_2.pt"]
+    (tmp_path / "buffer_0_2.pt").unlink()
+    with pytest.raises(ValueError, match="missing"):
+        BufferCheckpoint(tmp_path, make_replay_buffer(5, 2)).load(manifest)

@@ -18,8 +18,9 @@ learning (``Potential.stationary`` False: the learned one) has its shaping recom
 time from the stored abstract states: ``r = r_env + gamma * Phi(z') - Phi(z)``.
 
 Checkpoints are taken between cycles (every env has just ended an episode, so no env state is
-in flight): networks, targets, optimisers, normaliser, the filled part of the replay buffer,
-the learned potential, the torch RNG and the logs. Fetch episodes start from the same state
+in flight): networks, targets, optimisers, normaliser, the replay buffer (incrementally: the
+transitions added since the last checkpoint, see ``buffer_checkpoint``), the learned
+potential, the torch RNG and the logs. Fetch episodes start from the same state
 whatever came before (the single-goal reset), so a resumed job is bit-identical on CPU.
 """
 from __future__ import annotations
@@ -40,10 +41,11 @@ from torchrl.objectives import SoftUpdate
 
 from srs_torchrl.agents.ddpg import BaselinesDDPGLoss, ObservationNormalizer
 from srs_torchrl.shaping import SubgoalSeries, SubgoalShaping
+from srs_torchrl.training.buffer_checkpoint import BufferCheckpoint
 from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError, catch_sigint
 
-__all__ = ["EPOCH_COLUMNS", "EpochLog", "OffPolicyExperiment", "OffPolicyTrainer", "STORED_KEYS", "buffer_state",
-           "load_buffer_state", "make_replay_buffer", "recompute_shaping", "stack_runs"]
+__all__ = ["EPOCH_COLUMNS", "EpochLog", "OffPolicyExperiment", "OffPolicyTrainer", "STORED_KEYS", "make_replay_buffer",
+           "recompute_shaping", "stack_runs"]
 
 log = logging.getLogger(__name__)
 
@@ -83,22 +85,6 @@ def make_replay_buffer(size: int, batch_size: int) -> ReplayBuffer:
     if size < 1 or batch_size < 1:
         raise ValueError(f"buffer_size={size} and batch_size={batch_size} must be >= 1")
     return ReplayBuffer(storage=LazyTensorStorage(int(size)), batch_size=int(batch_size))
-
-
-def buffer_state(buffer: ReplayBuffer) -> dict:
-    """The filled part of a round-robin buffer and its write cursor (not the whole allocation:
-    a ``LazyTensorStorage`` holds ``buffer_size`` slots from its first write)."""
-    n = len(buffer)
-    return {"data": buffer.storage[:n].clone() if n else None, "writer": buffer._writer.state_dict()}
-
-
-def load_buffer_state(buffer: ReplayBuffer, state: dict) -> None:
-    """Refills an empty buffer from :func:`buffer_state`: the same slots in the same places."""
-    if len(buffer):
-        raise ValueError("load_buffer_state needs an empty buffer")
-    if state["data"] is not None:
-        buffer.extend(state["data"])  # slots 0..n-1, as they were stored
-    buffer._writer.load_state_dict(state["writer"])
 
 
 def stack_runs(data: TensorDictBase, runs: int) -> TensorDictBase:
@@ -301,7 +287,7 @@ class OffPolicyTrainer:
             "explore": x.explore.state_dict(),
             "actor_optimizer": x.actor_optimizer.state_dict(),
             "critic_optimizer": x.critic_optimizer.state_dict(),
-            "buffer": buffer_state(x.buffer),
+            "buffer": self._buffer_checkpoint.save(),
             "learned_potential": None if pot is None else {k: v.clone() for k, v in pot.named_buffers()},
         }
 
@@ -311,7 +297,7 @@ class OffPolicyTrainer:
         x.explore.load_state_dict(state["explore"])  # the normaliser's statistics, the actor, the noise
         x.actor_optimizer.load_state_dict(state["actor_optimizer"])
         x.critic_optimizer.load_state_dict(state["critic_optimizer"])
-        load_buffer_state(x.buffer, state["buffer"])
+        self._buffer_checkpoint.load(state["buffer"])
         pot = self._learned_potential()
         if pot is not None and state["learned_potential"] is not None:
             for k, v in state["learned_potential"].items():
@@ -338,6 +324,9 @@ class OffPolicyTrainer:
         self._t0, self._wall_before = time.perf_counter(), 0.0
         collector = Collector(x.env, x.explore, frames_per_batch=frames, total_frames=-1, reset_at_each_iter=True)
         start_epoch, start_cycle, sums, losses = 1, 0, None, []
+        if resume is not None and checkpointer is None:
+            raise ValueError("resuming needs the checkpointer of the job (its replay chunks are beside last.pt)")
+        self._buffer_checkpoint = None if checkpointer is None else BufferCheckpoint(checkpointer.dir, x.buffer)
         if resume is not None:
             start_epoch, start_cycle, sums, losses = self._restore(resume)
         bar = None
@@ -370,6 +359,7 @@ class OffPolicyTrainer:
                         last_cycle = epoch == self.epochs and cycle == self.cycles - 1
                         if checkpointer is not None and not last_cycle and (interrupted or checkpointer.due()):
                             checkpointer.save(self.state_dict(epoch, cycle + 1, sums, losses))
+                            self._buffer_checkpoint.prune()
                             if interrupted:
                                 raise Interrupted(f"interrupted in epoch {epoch} after cycle {cycle + 1}; "
                                                   f"checkpoint in {checkpointer.path}")
