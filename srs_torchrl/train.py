@@ -277,6 +277,8 @@ def run_offpolicy(cfg: DictConfig) -> dict:
     epoch_log.write_csv(out / "epochs.csv")
     (out / "epochs.csv.partial").unlink(missing_ok=True)
     (out / "summary_partial.json").unlink(missing_ok=True)
+    for chunk in checkpointer.dir.glob("buffer_*.pt"):  # replay memory (GBs at paper scale): a finished job
+        chunk.unlink()                                  # cannot be resumed, so it is not needed any more
     measured = "test_success_rate" if ag.test_rollouts > 0 else "success_rate"
     rates = epoch_log.matrix(measured, x.runs, cfg.epochs)
     m = cfg.env.metrics

@@ -42,9 +42,11 @@ def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):
     assert not (job / "epochs.csv").exists()
     state = torch.load(job / "ckpt" / "last.pt", weights_only=False)
     assert state["position"] != (4, 3)  # stopped before the end
+    assert {c["file"] for c in state["buffer"]["chunks"]} <= {p.name for p in (job / "ckpt").glob("buffer_*.pt")}
     r = train(*JOB, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
     assert r.returncode == 0, r.stderr[-2000:]
     assert (job / "epochs.csv").read_bytes() == (reference / "epochs.csv").read_bytes()
+    assert not list((job / "ckpt").glob("buffer_*"))  # a finished job drops its replay chunks
     ref, res = (json.loads((d / "summary.json").read_text()) for d in (reference, job))
     assert res["env_steps"] == ref["env_steps"] and res["gradient_steps"] == ref["gradient_steps"]
 
