@@ -64,13 +64,15 @@ class Measure:
     ttt_metric: str  # metric names in the paper's results.csv
     asym_metric: str
     yscale: str
+    paper_caps_never: bool = False  # the paper's table counts a never-reaching run as the budget
 
 
 #: Episode-budget domains log steps per episode; epoch-budget ones (pick-and-place) the test success rate.
 MEASURES = {
     "steps": Measure("episode", "steps", True, "time_to_threshold_episodes", "asymptotic_steps", "log"),
+    # pick-and-place: NRS at 0.8 is "200 (0)" in the paper, i.e. never-reaching runs count as 200
     "success": Measure("epoch", "test success rate", False, "time_to_threshold_epochs", "asymptotic_success_rate",
-                       "linear"),
+                       "linear", paper_caps_never=True),
 }
 
 
@@ -233,6 +235,7 @@ def build_report(jobs: list[Job]) -> dict:
                 "ttt": {
                     f"{thr:g}": {
                         "mean_sd": _mean_sd(ttt[:, i]), "never": int(np.isnan(ttt[:, i]).sum()),
+                        "capped": _mean_sd(np.where(np.isnan(ttt[:, i]), float(horizon), ttt[:, i])),
                         "paper": paper.get((env, measure.ttt_metric, f"{thr:g}", paper_name)),
                     }
                     for i, thr in enumerate(thresholds)
@@ -283,6 +286,17 @@ def render_markdown(report: dict) -> str:
                 ours = _fmt(*t["mean_sd"]) + (f" [{t['never']}]" if t["never"] else "")
                 cells += [ours, _fmt(*t["paper"]) if t["paper"] else "-"]
             lines.append(f"| {thr:g} | " + " | ".join(cells) + " |")
+        if measure.paper_caps_never:
+            lines += ["", f"### Time to threshold, never-reaching runs counted as the last {unit} (the paper's "
+                      "convention for this table), mean (S.D.); ours | paper", ""]
+            lines.append("| Thres. | " + " | ".join(f"{lab} | paper" for lab in labels) + " |")
+            lines.append("|---" * (1 + 2 * len(labels)) + "|")
+            for thr in dom["thresholds"]:
+                cells = []
+                for lab in labels:
+                    t = methods[lab]["ttt"][f"{thr:g}"]
+                    cells += [_fmt(*t["capped"]), _fmt(*t["paper"]) if t["paper"] else "-"]
+                lines.append(f"| {thr:g} | " + " | ".join(cells) + " |")
         lines += ["", f"### Asymptotic performance ({measure.name}), mean (S.D.)", ""]
         lines.append("| | " + " | ".join(f"{lab} | paper" for lab in labels) + " |")
         lines.append("|---" * (1 + 2 * len(labels)) + "|")
@@ -316,12 +330,12 @@ def write_tables(report: dict, out: Path) -> None:
     with (out / "time_to_threshold.csv").open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["domain", "method", "eta", "threshold", "mean", "sd", "never_reached", "runs", "paper_mean",
-                    "paper_sd"])
+                    "paper_sd", "mean_capped", "sd_capped"])
         for env, dom in report["domains"].items():
             for lab, m in dom["methods"].items():
                 for thr, t in m["ttt"].items():
                     p = t["paper"] or (None, None)
-                    w.writerow([env, lab, m["eta"], thr, *t["mean_sd"], t["never"], m["runs"], *p])
+                    w.writerow([env, lab, m["eta"], thr, *t["mean_sd"], t["never"], m["runs"], *p, *t["capped"]])
     with (out / "asymptotic.csv").open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["domain", "method", "eta", "window", "mean", "sd", "runs", "paper_mean", "paper_sd"])

@@ -55,6 +55,11 @@ def test_report_reads_epoch_jobs_with_the_papers_success_tables(pickplace_sweep,
     assert float(ttt["DDPG", "0.4"]["mean"]) == 3.0 and ttt["DDPG", "0.4"]["never_reached"] == "1"
     assert ttt["DDPG", "0.8"]["never_reached"] == "2" and ttt["DDPG", "0.8"]["mean"] in ("", "nan")
     assert float(ttt["HSRS", "0.8"]["mean"]) == 1.0 and ttt["HSRS", "0.8"]["never_reached"] == "1"
+    # the paper's convention: a run that never reaches a threshold counts as the budget (3 epochs here)
+    assert float(ttt["DDPG", "0.4"]["mean_capped"]) == pytest.approx(np.mean([3, 3]))
+    assert float(ttt["HSRS", "0.8"]["mean_capped"]) == pytest.approx(np.mean([1, 3]))
+    assert float(ttt["HSRS", "0.8"]["sd_capped"]) == pytest.approx(np.std([1, 3], ddof=1))
+    assert "counted as the last epoch" in r.stdout
     # the paper's numbers (Table: pick and place) beside ours
     assert float(ttt["DDPG", "0.2"]["paper_mean"]) == 28.2 and float(ttt["HSRS", "0.8"]["paper_mean"]) == 156
     asym = {c["method"]: c for c in csv.DictReader((out / "asymptotic.csv").open())}
