@@ -262,6 +262,19 @@ def _p(x) -> str:
     return "-" if x is None else (f"{x:.3g}" if x >= 1e-4 else f"{x:.1e}")
 
 
+def _ttt_table(dom: dict, ours) -> list[str]:
+    """Markdown rows: a threshold per row, ``ours(cell)`` and the paper's number per method."""
+    labels = list(dom["methods"])
+    lines = ["| Thres. | " + " | ".join(f"{lab} | paper" for lab in labels) + " |", "|---" * (1 + 2 * len(labels)) + "|"]
+    for thr in dom["thresholds"]:
+        cells = []
+        for lab in labels:
+            t = dom["methods"][lab]["ttt"][f"{thr:g}"]
+            cells += [ours(t), _fmt(*t["paper"]) if t["paper"] else "-"]
+        lines.append(f"| {thr:g} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def render_markdown(report: dict) -> str:
     lines = ["# Report", ""]
     for env, dom in report["domains"].items():
@@ -277,26 +290,11 @@ def render_markdown(report: dict) -> str:
         else:
             what = f"{unit}s until the {measure.name} reaches the threshold"
         lines += [f"### Time to threshold ({what}), mean (S.D.); ours | paper; [never reached]", ""]
-        lines.append("| Thres. | " + " | ".join(f"{lab} | paper" for lab in labels) + " |")
-        lines.append("|---" * (1 + 2 * len(labels)) + "|")
-        for thr in dom["thresholds"]:
-            cells = []
-            for lab in labels:
-                t = methods[lab]["ttt"][f"{thr:g}"]
-                ours = _fmt(*t["mean_sd"]) + (f" [{t['never']}]" if t["never"] else "")
-                cells += [ours, _fmt(*t["paper"]) if t["paper"] else "-"]
-            lines.append(f"| {thr:g} | " + " | ".join(cells) + " |")
+        lines += _ttt_table(dom, lambda t: _fmt(*t["mean_sd"]) + (f" [{t['never']}]" if t["never"] else ""))
         if measure.paper_caps_never:
             lines += ["", f"### Time to threshold, never-reaching runs counted as the last {unit} (the paper's "
                       "convention for this table), mean (S.D.); ours | paper", ""]
-            lines.append("| Thres. | " + " | ".join(f"{lab} | paper" for lab in labels) + " |")
-            lines.append("|---" * (1 + 2 * len(labels)) + "|")
-            for thr in dom["thresholds"]:
-                cells = []
-                for lab in labels:
-                    t = methods[lab]["ttt"][f"{thr:g}"]
-                    cells += [_fmt(*t["capped"]), _fmt(*t["paper"]) if t["paper"] else "-"]
-                lines.append(f"| {thr:g} | " + " | ".join(cells) + " |")
+            lines += _ttt_table(dom, lambda t: _fmt(*t["capped"]))
         lines += ["", f"### Asymptotic performance ({measure.name}), mean (S.D.)", ""]
         lines.append("| | " + " | ".join(f"{lab} | paper" for lab in labels) + " |")
         lines.append("|---" * (1 + 2 * len(labels)) + "|")

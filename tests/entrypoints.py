@@ -41,3 +41,11 @@ def start_and_stop(job: Path, sig, *args: str, after_s: float = 0.3) -> subproce
     p.send_signal(sig)
     p.wait(timeout=120)
     return p
+
+
+def finished_job(tmp_path_factory, *args: str) -> Path:
+    """A training job run to its end in a fresh temporary directory (a module fixture's reference)."""
+    job = tmp_path_factory.mktemp("ref") / "job"
+    r = train(*args, f"hydra.run.dir={job}")
+    assert r.returncode == 0, r.stderr[-2000:]
+    return job

@@ -7,7 +7,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from entrypoints import start_and_stop, train
+from entrypoints import finished_job, start_and_stop, train
 
 JOB = ["runs=1", "episodes=20", "env.max_steps=100", "progress=false", "logger=none"]
 
@@ -18,10 +18,7 @@ def start(job: Path, sig) -> subprocess.Popen:
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
-    job = tmp_path_factory.mktemp("ref") / "job"
-    r = train(*JOB, f"hydra.run.dir={job}")
-    assert r.returncode == 0, r.stderr[-2000:]
-    return job
+    return finished_job(tmp_path_factory, *JOB)
 
 
 def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from entrypoints import start_and_stop, train
+from entrypoints import finished_job, start_and_stop, train
 from tensordict import TensorDict
 
 pytest.importorskip("gymnasium_robotics")
@@ -29,10 +29,7 @@ def start(job: Path, sig) -> subprocess.Popen:
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
-    job = tmp_path_factory.mktemp("ref") / "job"
-    r = train(*JOB, f"hydra.run.dir={job}")
-    assert r.returncode == 0, r.stderr[-2000:]
-    return job
+    return finished_job(tmp_path_factory, *JOB)
 
 
 def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):
