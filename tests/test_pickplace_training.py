@@ -193,3 +193,21 @@ def test_learned_potential_in_an_online_domain(tmp_path):
         acc.Reload()
         tags |= set(acc.Tags()["scalars"])
     assert "potential/value_node0" in tags
+
+
+def test_a_non_finite_loss_stops_learning_before_the_update():
+    from srs_torchrl.training.checkpoint import NonFiniteError
+
+    x = build_fetch_experiment(make(["shaping=none"]))
+    try:
+        trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=1, test_rollouts=0)
+        collect(trainer, batches=1)
+        with torch.no_grad():
+            x.loss.value_network_params.get(("module", "net", "biases", "0")).fill_(float("nan"))
+        actor_before = {k: v.clone() for k, v in x.loss.actor_network_params.items(True, True)}
+        with pytest.raises(NonFiniteError, match="non-finite loss_value .* gradient step 1"):
+            trainer._learn()
+        for k, v in x.loss.actor_network_params.items(True, True):
+            assert torch.equal(v, actor_before[k])  # nothing was stepped
+    finally:
+        x.env.close()
