@@ -3,14 +3,16 @@ from __future__ import annotations
 
 import csv
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
-from entrypoints import run_module, run_ok
 import torch
+from entrypoints import run_module, run_ok
 
 from srs_torchrl.metrics import moving_average, time_to_threshold
 from srs_torchrl.metrics.statistics import kaplan_meier, logrank_tests, one_way_anova, pairwise_t_tests
+from srs_torchrl.train import CONF_DIR
 
 
 # -- statistics by hand ---------------------------------------------------------------------
@@ -148,10 +150,12 @@ def test_submitit_local_launcher(tmp_path):
     assert len(list(sweep.glob("*/summary.json"))) == 2
 
 
-@pytest.mark.slow
 def test_every_experiment_preset_runs_on_a_tiny_budget(tmp_path):
     sweep = tmp_path / "sweep"
     # the epoch-budget preset (paper_pickplace) runs in tests/test_report_pickplace.py
     run_ok("srs_torchrl.train", "-m", "experiment=glob(*,exclude=*pickplace)", "runs=1", "episodes=2",
            "env.max_steps=30", "progress=false", "logger=none", f"hydra.sweep.dir={sweep}")
-    assert list(sweep.glob("*/summary.json"))
+    jobs = list(sweep.glob("*/summary.json"))
+    # one job per preset: fourrooms_authors, pinball_authors, paper_*, eta_grid_* (their own sweeps
+    # are not expanded inside a command-line sweep over presets)
+    assert len(jobs) == len(list(Path(CONF_DIR, "experiment").glob("*.yaml"))) - 1
