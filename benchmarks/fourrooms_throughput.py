@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import sys
-import time
 from pathlib import Path
 
 import torch
@@ -21,7 +19,7 @@ from hydra import compose, initialize_config_dir
 
 sys.path.insert(0, str(Path(__file__).parent))
 from fourrooms_reference_loops import fused_torch, numpy_one_run  # noqa: E402
-from timing import timed_run  # noqa: E402
+from timing import run_header, timed_run  # noqa: E402
 
 from srs_torchrl.config import register_configs  # noqa: E402
 from srs_torchrl.train import CONF_DIR  # noqa: E402
@@ -46,10 +44,7 @@ def main():
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
-    out = {"machine": f"{platform.node()} {platform.processor() or platform.machine()}, "
-                      f"{torch.get_num_threads()} torch thread(s), torch {torch.__version__}",
-           "date": time.strftime("%Y-%m-%d %H:%M"), "seconds": args.seconds,
-           "steps_per_batch": args.steps_per_batch}
+    out = {**run_header(), "seconds": args.seconds, "steps_per_batch": args.steps_per_batch}
     out["numpy_one_run"] = numpy_one_run(args.seconds)
     for n in args.envs:
         out[f"fused_torch_{n}"] = fused_torch(n, args.seconds)

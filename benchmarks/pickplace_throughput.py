@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import time
 
 import torch
 from hydra import compose, initialize_config_dir
+from timing import run_header
 
 
 def raw_gymnasium(seconds: float, seed: int = 0) -> float:
@@ -95,9 +95,7 @@ def main():
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
-    out = {"machine": f"{platform.node()} {platform.processor() or platform.machine()}, "
-                      f"{torch.get_num_threads()} torch thread(s), torch {torch.__version__}",
-           "date": time.strftime("%Y-%m-%d %H:%M"), "workers": args.workers, "cycles": args.cycles}
+    out = {**run_header(), "workers": args.workers, "cycles": args.cycles}
     out["raw_gymnasium"] = raw_gymnasium(args.seconds)
     for parallel in (False, True):
         name = "parallel" if parallel else "serial"

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 import time
 from collections import defaultdict
@@ -33,7 +32,7 @@ from hydra import compose, initialize_config_dir
 
 sys.path.insert(0, str(Path(__file__).parent))
 from pinball_reference_loop import numpy_one_run  # noqa: E402
-from timing import timed_run  # noqa: E402
+from timing import run_header, timed_run  # noqa: E402
 
 from srs_torchrl.config import register_configs  # noqa: E402
 from srs_torchrl.train import CONF_DIR  # noqa: E402
@@ -176,12 +175,7 @@ def main():
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
-    load = os.getloadavg()
-    out = {"machine": f"{platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-                      f"{torch.get_num_threads()} torch thread(s), torch {torch.__version__}, "
-                      f"python {platform.python_version()}",
-           "date": time.strftime("%Y-%m-%d %H:%M"), "command": " ".join(["python", *sys.argv]),
-           "loadavg_before": [round(x, 2) for x in load], "seconds": args.seconds}
+    out = {**run_header(), "seconds": args.seconds}
     t_all = time.perf_counter()
     out["numpy_one_run"] = numpy_one_run(args.seconds)
     sps = {"numpy_one_run": out["numpy_one_run"]}

@@ -1,6 +1,9 @@
 """Timing a real ``OnlineTrainer`` for a fixed wall-clock budget (shared by the benchmarks)."""
 from __future__ import annotations
 
+import os
+import platform
+import sys
 import time
 
 
@@ -32,3 +35,14 @@ def timed_run(trainer, seconds: float) -> float:
     except _Budget:
         pass
     return (start["end_steps"] - start["steps"]) / (start["end"] - start["t"])
+
+
+def run_header() -> dict:
+    """What every benchmark's JSON starts with: machine, date, the command line, load before."""
+    import torch
+
+    return {"machine": f"{platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+                       f"{torch.get_num_threads()} torch thread(s), torch {torch.__version__}, "
+                       f"python {platform.python_version()}",
+            "date": time.strftime("%Y-%m-%d %H:%M"), "command": " ".join(["python", *sys.argv]),
+            "loadavg_before": [round(x, 2) for x in os.getloadavg()]}
