@@ -29,25 +29,39 @@ def moving_average(curves: torch.Tensor, window: int) -> torch.Tensor:
 
 
 def time_to_threshold(
-    steps: torch.Tensor, thresholds: Sequence[float], window: int = 1, reached_goal: torch.Tensor | None = None
+    steps: torch.Tensor, thresholds: Sequence[float], window: int = 1, reached_goal: torch.Tensor | None = None,
+    require_goal: bool | None = None,
 ) -> torch.Tensor:
     """Episodes (1-based) until a run's (smoothed) episode length first falls to ``<= threshold``.
 
-    ``steps`` is ``[runs, episodes]``. A run that never reaches a threshold gets NaN (censored:
-    count these, do not cap them). ``reached_goal`` (bool ``[runs, episodes]``) marks episodes
-    that ended at the goal; an episode cut by the time limit never counts as reaching a
-    threshold, however short the limit.
+    ``steps`` is ``[runs, episodes]``. The paper's rule: average over a trailing ``window`` of
+    episodes, then threshold; a truncated episode enters the average with its length. A run that
+    never reaches a threshold gets NaN (the callers count it, or cap it at the budget).
+
+    ``reached_goal`` (bool ``[runs, episodes]``) marks the episodes that ended at the goal.
+    ``require_goal`` says whether the crossing episode must be one of them: ``None`` (default)
+    requires it only where ``window == 1``, so that an episode cut short by a time limit below
+    the threshold never counts as reaching it, while a smoothed crossing is the paper's, whatever
+    its last episode was; ``True`` requires it at every window (the crossing is then the first
+    goal-reaching episode whose average is below the threshold), ``False`` never.
 
     Examples:
         >>> time_to_threshold(torch.tensor([[900.0, 400.0, 40.0], [900.0, 900.0, 900.0]]), [500, 50])
         tensor([[2., 3.],
                 [nan, nan]], dtype=torch.float64)
+        >>> steps, goal = torch.tensor([[9000.0, 10000.0, 500.0]]), torch.tensor([[True, False, True]])
+        >>> time_to_threshold(steps, [9600], 2, goal)  # (9000 + 10000) / 2 <= 9600 at episode 2
+        tensor([[2.]], dtype=torch.float64)
+        >>> time_to_threshold(steps, [9600], 2, goal, require_goal=True)
+        tensor([[3.]], dtype=torch.float64)
     """
+    if require_goal is None:
+        require_goal = window == 1
     smoothed = moving_average(steps, window)
     out = torch.full((steps.shape[0], len(thresholds)), math.nan, dtype=torch.float64)
     for j, thr in enumerate(thresholds):
         hit = smoothed <= thr  # NaN compares False
-        if reached_goal is not None:
+        if require_goal and reached_goal is not None:
             hit &= reached_goal.bool()
         first = hit.double().argmax(-1)
         out[:, j] = torch.where(hit.any(-1), first.double() + 1, torch.tensor(math.nan, dtype=torch.float64))

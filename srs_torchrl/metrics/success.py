@@ -6,6 +6,8 @@ from collections.abc import Sequence
 
 import torch
 
+from srs_torchrl.metrics.summary import describe
+
 __all__ = ["epochs_to_success", "summarize_success"]
 
 
@@ -22,22 +24,6 @@ def epochs_to_success(rates: torch.Tensor, thresholds: Sequence[float]) -> torch
         hit = rates.double() >= thr - 1e-12  # NaN compares False
         out[:, j] = torch.where(hit.any(-1), hit.double().argmax(-1).double() + 1,
                                 torch.tensor(math.nan, dtype=torch.float64))
-    return out
-
-
-def _stats(values: torch.Tensor, cap: float | None = None) -> dict:
-    finite = values[~torch.isnan(values)]
-    n = finite.numel()
-    out = {
-        "mean": finite.mean().item() if n else None,
-        "sd": finite.std(unbiased=True).item() if n > 1 else None,
-        "reached": int(n),
-        "never_reached": int(values.numel() - n),
-    }
-    if cap is not None:  # the paper's tables count a run that never reached a threshold as the budget
-        capped = torch.where(torch.isnan(values), torch.tensor(cap, dtype=values.dtype), values)
-        out["mean_capped"] = capped.mean().item() if values.numel() else None
-        out["sd_capped"] = capped.std(unbiased=True).item() if values.numel() > 1 else None
     return out
 
 
@@ -75,7 +61,7 @@ def summarize_success(rates: torch.Tensor, series: torch.Tensor, thresholds: Seq
         "runs": runs,
         "epochs": epochs,
         "asymptotic_window": f"last {window} epochs ({epochs - window + 1}-{epochs})",
-        "time_to_threshold": {f"{t:g}": _stats(ttt[:, j], cap=float(epochs)) for j, t in enumerate(thresholds)},
-        "asymptotic_success_rate": _stats(asym),
+        "time_to_threshold": {f"{t:g}": describe(ttt[:, j], cap=float(epochs)) for j, t in enumerate(thresholds)},
+        "asymptotic_success_rate": describe(asym),
         "per_run": per_run,
     }

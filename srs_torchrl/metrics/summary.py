@@ -8,30 +8,48 @@ import torch
 
 from srs_torchrl.metrics.performance import asymptotic_performance, time_to_threshold
 
-__all__ = ["summarize_runs"]
+__all__ = ["describe", "summarize_runs"]
 
 
-def _stats(values: torch.Tensor) -> dict:
+def describe(values: torch.Tensor, cap: float | None = None) -> dict:
+    """Mean and S.D. of the finite values, with the runs that reached (finite) and did not (NaN).
+
+    With ``cap`` (the budget), ``mean_capped``/``sd_capped`` count every NaN as ``cap``: the
+    convention of the paper's tables, where a run that never reached a threshold counts as the
+    budget.
+
+    Examples:
+        >>> d = describe(torch.tensor([2.0, 4.0, float("nan")], dtype=torch.float64), cap=10.0)
+        >>> d["mean"], d["never_reached"], d["mean_capped"]
+        (3.0, 1, 5.333333333333333)
+    """
     finite = values[~torch.isnan(values)]
     n = finite.numel()
-    return {
+    out = {
         "mean": finite.mean().item() if n else None,
         "sd": finite.std(unbiased=True).item() if n > 1 else None,
         "reached": int(n),
         "never_reached": int(values.numel() - n),
     }
+    if cap is not None:
+        capped = torch.where(torch.isnan(values), torch.tensor(cap, dtype=values.dtype), values)
+        out["mean_capped"] = capped.mean().item() if values.numel() else None
+        out["sd_capped"] = capped.std(unbiased=True).item() if values.numel() > 1 else None
+    return out
 
 
 def summarize_runs(
     steps: torch.Tensor, series: torch.Tensor, thresholds: Sequence[float], smoothing: int, asymptotic_window: int,
-    reached_goal: torch.Tensor | None = None,
+    reached_goal: torch.Tensor | None = None, require_goal: bool | None = None,
 ) -> dict:
     """Per-run and aggregate measures from a ``[runs, episodes]`` matrix of episode lengths.
 
-    Time to threshold is in episodes (1-based) after a ``smoothing``-episode moving average;
-    the mean and S.D. are over the runs that reached the threshold, and the runs that never did
-    are counted (not capped). Asymptotic performance is the mean length over the last
-    ``asymptotic_window`` episodes.
+    Time to threshold is in episodes (1-based) after a ``smoothing``-episode moving average (the
+    paper's rule: average, then threshold; ``require_goal`` as in ``time_to_threshold``: by
+    default the crossing episode must have reached the goal only without smoothing). The mean
+    and S.D. are over the runs that reached the threshold, with the runs that never did counted;
+    ``mean_capped``/``sd_capped`` count those as the episode budget, as the paper's tables do.
+    Asymptotic performance is the mean length over the last ``asymptotic_window`` episodes.
 
     Examples:
         >>> s = summarize_runs(torch.tensor([[600.0, 40.0], [45.0, 30.0]]), torch.tensor([0, 1]), [50], 1, 1)
@@ -42,7 +60,9 @@ def summarize_runs(
         raise ValueError("some runs did not finish every episode: cannot summarize a partial job")
     # A job shorter than the window (a tiny test budget) uses all its episodes; the summary says so.
     asymptotic_window = min(asymptotic_window, steps.shape[1])
-    ttt = time_to_threshold(steps, thresholds, smoothing, reached_goal)
+    if require_goal is None:
+        require_goal = smoothing == 1
+    ttt = time_to_threshold(steps, thresholds, smoothing, reached_goal, require_goal)
     asym = asymptotic_performance(steps, asymptotic_window)
     per_run = []
     for r in range(steps.shape[0]):
@@ -60,8 +80,10 @@ def summarize_runs(
         "runs": steps.shape[0],
         "episodes": steps.shape[1],
         "smoothing": smoothing,
+        "goal_required": bool(require_goal and reached_goal is not None),  # the crossing episode ended at the goal
         "asymptotic_window": f"last {asymptotic_window} episodes ({steps.shape[1] - asymptotic_window + 1}-{steps.shape[1]})",
-        "time_to_threshold": {f"{thr:g}": _stats(ttt[:, j]) for j, thr in enumerate(thresholds)},
-        "asymptotic_steps": _stats(asym),
+        "time_to_threshold": {f"{thr:g}": describe(ttt[:, j], cap=float(steps.shape[1]))
+                              for j, thr in enumerate(thresholds)},
+        "asymptotic_steps": describe(asym),
         "per_run": per_run,
     }
