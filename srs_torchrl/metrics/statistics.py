@@ -16,47 +16,89 @@ def _finite(x) -> np.ndarray:
     return x[np.isfinite(x)]
 
 
+def _no_value(name: str) -> str:
+    return f"{name} has no value (no run reached the threshold)"
+
+
 def one_way_anova(groups: dict[str, np.ndarray]) -> dict:
-    """One-way ANOVA across methods on the runs that reached the threshold.
+    """One-way ANOVA across all the methods of ``groups``, on their finite values.
+
+    The family is complete or the test is not given: a method without a finite value (no run
+    reached the threshold) is never dropped to test the others, since an ANOVA over fewer
+    methods is another test. ``F``/``p`` are then None, ``untestable`` names each method that
+    prevents the test with its reason, and ``note`` says it in words (report.md prints it).
 
     Examples:
         >>> r = one_way_anova({"a": [1.0, 2.0, 3.0], "b": [4.0, 5.0, 6.0]})
-        >>> round(r["F"], 3), round(r["p"], 4)
-        (13.5, 0.0213)
+        >>> round(r["F"], 3), round(r["p"], 4), r["note"]
+        (13.5, 0.0213, None)
+        >>> one_way_anova({"a": [1.0, 2.0], "b": [float("nan")] * 2, "c": [3.0, 5.0]})["note"]
+        'ANOVA over a, b, c not computed: b has no value (no run reached the threshold)'
     """
-    samples = [_finite(v) for v in groups.values()]
-    samples = [s for s in samples if s.size]
-    if len(samples) < 2 or any(s.size < 2 for s in samples):
-        return {"F": None, "p": None, "note": "needs >= 2 methods with >= 2 runs that reached the threshold"}
-    res = stats.f_oneway(*samples)
-    return {"F": float(res.statistic), "p": float(res.pvalue)}
+    samples = {name: _finite(v) for name, v in groups.items()}
+    untestable = {name: _no_value(name) for name, x in samples.items() if not x.size}
+    out = {"F": None, "p": None, "methods": list(groups), "untestable": untestable, "note": None}
+    n, k = sum(x.size for x in samples.values()), len(samples)
+    reason = None
+    if k < 2:
+        reason = "needs >= 2 methods"
+    elif untestable:
+        reason = "; ".join(untestable.values())
+    elif n - k < 1:
+        reason = f"too few runs ({n} values for {k} methods leave no degree of freedom within methods)"
+    elif all(np.ptp(x) == 0 for x in samples.values()):
+        # no variance within any method: F is 0/0 or x/0, not a test
+        reason = "no variance within any method (every run of a method has the same value)"
+    if reason is None:
+        res = stats.f_oneway(*samples.values())
+        out.update(F=float(res.statistic), p=float(res.pvalue))
+    else:
+        out["note"] = f"ANOVA over {', '.join(groups)} not computed: {reason}"
+    return out
+
+
+def _pair_reason(a: str, b: str, x: np.ndarray, y: np.ndarray) -> str | None:
+    """Why a Student's t-test of ``x`` against ``y`` cannot be made; None when it can."""
+    missing = [_no_value(name) for name, v in ((a, x), (b, y)) if not v.size]
+    if missing:
+        return "; ".join(missing)
+    if x.size + y.size < 3:
+        return "too few runs (1 value each: no variance to pool)"
+    if np.ptp(x) == 0 and np.ptp(y) == 0:
+        return "no variance within either method"
+    return None
 
 
 def pairwise_t_tests(groups: dict[str, np.ndarray], correction: str | None = "holm") -> list[dict]:
-    """Student's t-tests (equal variances) between every pair of methods.
+    """Student's t-tests (equal variances) between every pair of methods, on their finite values.
 
-    ``correction="holm"`` adds Holm-Bonferroni adjusted p-values (the four-rooms analysis);
+    ``correction="holm"`` adds Holm-Bonferroni adjusted p-values (the four-rooms analysis) over
+    the full family of pairs: a pair that cannot be tested (``p`` None, ``note`` the reason) counts
+    as p = 1 there, so the others are adjusted for every comparison the table makes.
     ``None`` reports the raw ones (the pinball analysis).
 
     Examples:
         >>> rows = pairwise_t_tests({"a": [1.0, 2.0, 3.0], "b": [4.0, 5.0, 6.0], "c": [1.0, 2.0, 4.0]})
         >>> [(r["a"], r["b"], round(r["p_adjusted"], 4)) for r in rows]
         [('a', 'b', 0.0639), ('a', 'c', 0.7676), ('b', 'c', 0.1294)]
+        >>> rows = pairwise_t_tests({"a": [1.0, 2.0, 3.0], "b": [float("nan")] * 3, "c": [4.0, 5.0, 6.0]})
+        >>> [(r["a"], r["b"], r["p_adjusted"] and round(r["p_adjusted"], 4), r["note"]) for r in rows]
+        [('a', 'b', None, 'b has no value (no run reached the threshold)'), ('a', 'c', 0.0639, None), \
+('b', 'c', None, 'b has no value (no run reached the threshold)')]
     """
     rows = []
     for a, b in itertools.combinations(groups, 2):
         x, y = _finite(groups[a]), _finite(groups[b])
-        if x.size < 2 or y.size < 2:
-            rows.append({"a": a, "b": b, "t": None, "p": None, "mean_a": None, "mean_b": None})
-            continue
-        res = stats.ttest_ind(x, y, equal_var=True)
-        rows.append({"a": a, "b": b, "t": float(res.statistic), "p": float(res.pvalue),
-                     "mean_a": float(x.mean()), "mean_b": float(y.mean())})
-    ps = [r["p"] for r in rows if r["p"] is not None]
-    if correction and ps:
-        adjusted = iter(multipletests(ps, method=correction)[1])
-        for r in rows:
-            r["p_adjusted"] = float(next(adjusted)) if r["p"] is not None else None
+        row = {"a": a, "b": b, "t": None, "p": None, "mean_a": float(x.mean()) if x.size else None,
+               "mean_b": float(y.mean()) if y.size else None, "note": _pair_reason(a, b, x, y)}
+        if row["note"] is None:
+            res = stats.ttest_ind(x, y, equal_var=True)
+            row.update(t=float(res.statistic), p=float(res.pvalue))
+        rows.append(row)
+    if correction and rows:
+        family = [1.0 if r["p"] is None else r["p"] for r in rows]  # an untestable pair: p = 1
+        for r, adj in zip(rows, multipletests(family, method=correction)[1]):
+            r["p_adjusted"] = None if r["p"] is None else float(adj)
     return rows
 
 
@@ -92,10 +134,15 @@ def logrank_tests(groups: dict[str, np.ndarray], horizon: float) -> list[dict]:
     rows = []
     for a, b in itertools.combinations(groups, 2):
         x, y = np.asarray(groups[a], float), np.asarray(groups[b], float)
+        row = {"a": a, "b": b, "statistic": None, "p": None, "note": None}
         if not (np.isfinite(x).any() or np.isfinite(y).any()):
-            rows.append({"a": a, "b": b, "statistic": None, "p": None})
-            continue
-        res = stats.logrank(_censored(x, horizon), _censored(y, horizon))
-        p = float(res.pvalue)
-        rows.append({"a": a, "b": b, "statistic": float(res.statistic), "p": None if math.isnan(p) else p})
+            row["note"] = f"no run of {a} or {b} reached the threshold"
+        else:
+            res = stats.logrank(_censored(x, horizon), _censored(y, horizon))
+            p = float(res.pvalue)
+            if math.isnan(p):
+                row["note"] = "the log-rank statistic is undefined (no variance)"
+            else:
+                row.update(statistic=float(res.statistic), p=p)
+        rows.append(row)
     return rows
