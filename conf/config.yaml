@@ -23,6 +23,9 @@ steps_per_batch: 1 # env steps per collector batch; 1 = exact online SARSA
 progress: true
 checkpoint_interval_s: 120  # a checkpoint every 2 minutes, at the end and on Ctrl-C
 resume: null       # resume=<job dir>: continue a stopped job (give the same overrides)
+# reproduces (paper | authors; default null, in TrainConfig): set by a reproduction preset, and the report
+# shows the paper's numbers beside its jobs. Not set here: this file's values (_self_) come after the
+# experiment preset, so a key here would override the preset's.
 
 hydra:
   run:

@@ -178,6 +178,9 @@ class TrainConfig:
     progress: bool = True  # show a progress bar
     checkpoint_interval_s: float = 120.0  # seconds between checkpoints (<job>/ckpt/last.pt)
     resume: Optional[str] = None  # a job directory to continue (same config); outputs go there
+    # The reproduction a preset declares (paper | authors | null): the report shows the paper's
+    # numbers beside such jobs even at another eta than the paper's text, marked as such.
+    reproduces: Optional[str] = None
     output_dir: str = "${hydra:runtime.output_dir}"
 
 

@@ -7,20 +7,30 @@ runs of jobs with the same domain, method and eta, and writes into ``OUT`` (defa
 in the first directory):
 
 * ``report.md``: time to threshold and asymptotic performance, mean (S.D.), in the paper's
-  layout beside the paper's own numbers; runs that never reached a threshold counted; one-way
-  ANOVA and pairwise Student's t-tests (Holm-Bonferroni adjusted, as the paper's four-rooms
-  analysis; raw p as its pinball analysis) and pairwise log-rank tests with never-reaching runs
-  censored;
+  layout beside the paper's own numbers. The paper's tables count a run that never reached a
+  threshold as the budget (1000 episodes on four-rooms, 250 on pinball, 200 epochs on
+  pick-and-place: NRS "200 (0)"), so the comparison table does too, with the count of such runs;
+  the means over the runs that reached it follow in a second, labelled table. One-way ANOVA and
+  pairwise Student's t-tests (Holm-Bonferroni adjusted, as the paper's four-rooms analysis; raw
+  p as its pinball analysis) on those same capped values, beside pairwise log-rank tests with the
+  never-reaching runs censored; the same ANOVA and t-tests on the reached-only sample. A test
+  that cannot be made is named with its reason; no method leaves a family silently;
 * ``time_to_threshold.csv``, ``asymptotic.csv``, ``tests.csv``: the same numbers as tables;
 * ``learning_curves.png``, ``kaplan_meier.png``, ``eta_grid.png`` (when etas differ),
   ``subgoals_fourrooms.png`` (the cells of the subgoal series used).
 
 Every number is computed from the jobs' ``episodes.csv``/``epochs.csv`` files; ``summary.json``
 only marks a directory as a finished job. Episode domains: time to threshold = first episode whose
-(smoothed) length is ``<=`` the threshold and that reached the goal; asymptotic = mean steps over
-the last ``asymptotic_window`` episodes. Epoch domains: first epoch whose test success rate is
-``>=`` the threshold; asymptotic = mean test success rate over the last ``asymptotic_window``
-epochs (the paper: 190-200).
+smoothed length is ``<=`` the threshold (the paper's rule: average, then threshold; without
+smoothing the episode must have reached the goal, so that a time limit below the threshold never
+counts); asymptotic = mean steps over the last ``asymptotic_window`` episodes. Epoch domains:
+first epoch whose test success rate is ``>=`` the threshold; asymptotic = mean test success
+rate over the last ``asymptotic_window`` epochs (the paper: 190-200).
+
+The paper's numbers are shown beside a method run with the paper's eta (and beside the base
+learner). A job that declares the preset it reproduces (``reproduces: authors`` in its config,
+as ``experiment=fourrooms_authors`` sets) gets them at another eta too, marked with a dagger
+and the paper's eta in a footnote.
 """
 from __future__ import annotations
 
@@ -47,8 +57,9 @@ PAPER_METHOD_NAMES = {
     "pickplace": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "DDPG", "nrs": "NRS"},
 }
 METHOD_ORDER = ["hsrs", "rsrs", "none", "nrs"]
-#: The eta of the paper's tables per domain: the paper's numbers are shown beside ours only
-#: for jobs run with it (and for the base learner).
+#: The eta of the paper's tables per domain: the paper's numbers are shown beside ours for jobs
+#: run with it (and for the base learner), or for jobs that declare a reproduction preset
+#: (``reproduces`` in their config), marked.
 PAPER_ETA = {"fourrooms": {"hsrs": 0.01, "rsrs": 0.01, "nrs": 0.01},
              "pinball": {"hsrs": 100.0, "rsrs": 100.0, "nrs": 100.0},
              "pickplace": {"hsrs": 1.0, "rsrs": 1.0, "nrs": 1.0}}
@@ -64,15 +75,13 @@ class Measure:
     ttt_metric: str  # metric names in the paper's results.csv
     asym_metric: str
     yscale: str
-    paper_caps_never: bool = False  # the paper's table counts a never-reaching run as the budget
 
 
 #: Episode-budget domains log steps per episode; epoch-budget ones (pick-and-place) the test success rate.
 MEASURES = {
     "steps": Measure("episode", "steps", True, "time_to_threshold_episodes", "asymptotic_steps", "log"),
-    # pick-and-place: NRS at 0.8 is "200 (0)" in the paper, i.e. never-reaching runs count as 200
     "success": Measure("epoch", "test success rate", False, "time_to_threshold_epochs", "asymptotic_success_rate",
-                       "linear", paper_caps_never=True),
+                       "linear"),
 }
 
 
@@ -142,8 +151,8 @@ def find_jobs(paths: list[str | Path]) -> list[Job]:
 def time_to_threshold(curve: np.ndarray, goal: np.ndarray, thresholds, window: int,
                       measure: str = "steps") -> np.ndarray:
     """``[runs, len(thresholds)]``: the first episode (1-based) with smoothed steps ``<=`` the
-    threshold that reached the goal (``steps``), or the first epoch with a test success rate
-    ``>=`` the threshold (``success``, as ``summary.json``); NaN where never."""
+    threshold (``steps``; without smoothing, one that reached the goal), or the first epoch with
+    a test success rate ``>=`` the threshold (``success``), as ``summary.json``; NaN where never."""
     import torch
 
     if measure == "success":
@@ -224,11 +233,17 @@ def build_report(jobs: list[Job]) -> dict:
             ttt_by[label], asym_by[label] = ttt, asym
             method = js[0].method
             paper_name = PAPER_METHOD_NAMES.get(env, {}).get(method)
+            declared = {j.cfg.get("reproduces") for j in js}
+            reproduces = declared.pop() if len(declared) == 1 else None  # every pooled job declares the same
+            paper_eta = None  # the paper's eta, where it differs from ours and the paper's numbers are shown
             if method != "none" and not math.isclose(js[0].eta, PAPER_ETA.get(env, {}).get(method, math.nan)):
-                paper_name = None  # not the paper's setting: no paper number to compare with
+                if reproduces is None:
+                    paper_name = None  # not the paper's setting: no paper number to compare with
+                else:  # a declared reproduction (the authors' code values): the paper's numbers, marked
+                    paper_eta = PAPER_ETA.get(env, {}).get(method)
             dom["methods"][label] = {
                 "method": method, "eta": js[0].eta, "jobs": [str(j.path) for j in js], "runs": curve.shape[0],
-                "horizon": horizon, "unit": measure.unit,
+                "horizon": horizon, "unit": measure.unit, "reproduces": reproduces, "paper_eta": paper_eta,
                 "asymptotic_window": f"{measure.unit}s {horizon - w + 1}-{horizon}",
                 "curve_mean": curve.mean(0), "curve_sem": curve.std(0, ddof=1) / math.sqrt(curve.shape[0])
                 if curve.shape[0] > 1 else np.zeros(horizon),
@@ -246,12 +261,17 @@ def build_report(jobs: list[Job]) -> dict:
             }
         for i, thr in enumerate(thresholds):
             g = {label: ttt_by[label][:, i] for label in groups}
+            # the paper's sample: a never-reaching run counts as its condition's budget
+            capped = {label: np.where(np.isnan(v), float(dom["methods"][label]["horizon"]), v)
+                      for label, v in g.items()}
             horizon = max(v["horizon"] for v in dom["methods"].values())
             dom["tests"].append({
                 "threshold": thr,
-                "anova": one_way_anova(g),
-                "t_tests": pairwise_t_tests(g, correction="holm"),
+                "anova": one_way_anova(capped),
+                "t_tests": pairwise_t_tests(capped, correction="holm"),
                 "logrank": logrank_tests(g, horizon),
+                "anova_reached": one_way_anova(g),
+                "t_tests_reached": pairwise_t_tests(g, correction="holm"),
             })
         dom["asymptotic_tests"] = {"anova": one_way_anova(asym_by), "t_tests": pairwise_t_tests(asym_by, "holm")}
         report["domains"][env] = dom
@@ -262,17 +282,72 @@ def _p(x) -> str:
     return "-" if x is None else (f"{x:.3g}" if x >= 1e-4 else f"{x:.1e}")
 
 
-def _ttt_table(dom: dict, ours) -> list[str]:
-    """Markdown rows: a threshold per row, ``ours(cell)`` and the paper's number per method."""
+def _paper_cell(pair, marked: bool) -> str:
+    """The paper's mean (S.D.); a dagger where it was measured at another eta than ours."""
+    if not pair:
+        return "-"
+    return _fmt(*pair) + (" †" if marked else "")
+
+
+def _ttt_table(dom: dict, ours, paper: bool = True) -> list[str]:
+    """Markdown rows: a threshold per row, ``ours(cell)`` (and the paper's number) per method."""
     labels = list(dom["methods"])
-    lines = ["| Thres. | " + " | ".join(f"{lab} | paper" for lab in labels) + " |", "|---" * (1 + 2 * len(labels)) + "|"]
+    per = 2 if paper else 1
+    head = " | ".join(f"{lab} | paper" if paper else lab for lab in labels)
+    lines = [f"| Thres. | {head} |", "|---" * (1 + per * len(labels)) + "|"]
     for thr in dom["thresholds"]:
         cells = []
         for lab in labels:
-            t = dom["methods"][lab]["ttt"][f"{thr:g}"]
-            cells += [ours(t), _fmt(*t["paper"]) if t["paper"] else "-"]
+            m = dom["methods"][lab]
+            t = m["ttt"][f"{thr:g}"]
+            cells.append(ours(t))
+            if paper:
+                cells.append(_paper_cell(t["paper"], m["paper_eta"] is not None))
         lines.append(f"| {thr:g} | " + " | ".join(cells) + " |")
     return lines
+
+
+def _paper_footnote(dom: dict) -> list[str]:
+    """The dagger's meaning, for the methods whose paper numbers come from another eta."""
+    marked = [(lab, m) for lab, m in dom["methods"].items() if m["paper_eta"] is not None]
+    if not marked:
+        return []
+    what = "; ".join(f"{lab}: ours eta {m['eta']:g} (`reproduces: {m['reproduces']}`), the paper's eta "
+                     f"{m['paper_eta']:g}" for lab, m in marked)
+    return ["", "† The paper's number, shown because these runs declare the preset they reproduce, at another "
+            f"eta than the paper's text: {what}."]
+
+
+def _never(t: dict) -> str:
+    return f" [{t['never']}]" if t["never"] else ""
+
+
+def _tests_rows(dom: dict, anova_key: str, t_key: str, logrank: bool) -> list[str]:
+    """One row per threshold and pair: ANOVA (on the first), Student's t, raw and Holm p (, log-rank p)."""
+    cols = ["Thres.", "ANOVA F", "ANOVA p", "pair", "t", "p", "p (Holm)"] + (["log-rank p"] if logrank else [])
+    lines = ["| " + " | ".join(cols) + " |", "|---" * len(cols) + "|"]
+    for t in dom["tests"]:
+        an = t[anova_key]
+        for k, (tt, lr) in enumerate(zip(t[t_key], t["logrank"])):
+            head = [f"{t['threshold']:g}", "-" if an["F"] is None else f"{an['F']:.3g}", _p(an["p"])] if k == 0 \
+                else ["", "", ""]
+            row = head + [f"{tt['a']} vs {tt['b']}", "-" if tt["t"] is None else f"{tt['t']:.3g}", _p(tt["p"]),
+                          _p(tt.get("p_adjusted"))] + ([_p(lr["p"])] if logrank else [])
+            lines.append("| " + " | ".join(row) + " |")
+    return lines
+
+
+def _untested(where: str, anova: dict, pairs: list[dict], kind: str = "t-test") -> list[str]:
+    """Bullets naming each test that could not be made, with its reason (``note``)."""
+    out = [f"- {where}: {anova['note']}"] if anova and anova.get("note") else []
+    out += [f"- {where}, {r['a']} vs {r['b']} ({kind}): {r['note']}" for r in pairs if r.get("note")]
+    return out
+
+
+def _untested_block(lines: list[str], heading: str) -> list[str]:
+    if not lines:
+        return []
+    return ["", f"{heading} (an untestable pair counts as p = 1 in its Holm family):", "", *lines]
 
 
 def render_markdown(report: dict) -> str:
@@ -282,6 +357,8 @@ def render_markdown(report: dict) -> str:
         labels = list(methods)
         measure = MEASURES[dom["measure"]]
         unit = measure.unit
+        budgets = sorted({m["horizon"] for m in methods.values()})
+        budget = " / ".join(f"{b}" for b in budgets) + f" {unit}s"
         lines += [f"## {env}", "", "Runs pooled per method: " + ", ".join(
             f"{lab} {m['runs']} runs x {m['horizon']} {unit}s (eta {m['eta']:g})" for lab, m in methods.items()), ""]
         if measure.lower_is_better:
@@ -289,66 +366,93 @@ def render_markdown(report: dict) -> str:
             what = f"{unit}s until the steps per episode fall to the threshold{sm}"
         else:
             what = f"{unit}s until the {measure.name} reaches the threshold"
-        lines += [f"### Time to threshold ({what}), mean (S.D.); ours | paper; [never reached]", ""]
-        lines += _ttt_table(dom, lambda t: _fmt(*t["mean_sd"]) + (f" [{t['never']}]" if t["never"] else ""))
-        if measure.paper_caps_never:
-            lines += ["", f"### Time to threshold, never-reaching runs counted as the last {unit} (the paper's "
-                      "convention for this table), mean (S.D.); ours | paper", ""]
-            lines += _ttt_table(dom, lambda t: _fmt(*t["capped"]))
-        lines += ["", f"### Asymptotic performance ({measure.name}), mean (S.D.)", ""]
+        lines += [f"### Time to threshold ({what}), mean (S.D.); ours [never reached] | paper", "",
+                  f"Sample: all runs, a run that never reached the threshold counted as the budget ({budget}), "
+                  "the paper's convention; [n]: how many runs never reached it.", ""]
+        lines += _ttt_table(dom, lambda t: _fmt(*t["capped"]) + _never(t))
+        lines += _paper_footnote(dom)
+        lines += ["", "### Time to threshold over the runs that reached it, mean (S.D.) [never reached]", "",
+                  "Sample: only the runs that reached the threshold (not the paper's convention: no paper column).",
+                  ""]
+        lines += _ttt_table(dom, lambda t: _fmt(*t["mean_sd"]) + _never(t), paper=False)
+        lines += ["", f"### Asymptotic performance ({measure.name}), mean (S.D.)", "", "Sample: all runs.", ""]
         lines.append("| | " + " | ".join(f"{lab} | paper" for lab in labels) + " |")
         lines.append("|---" * (1 + 2 * len(labels)) + "|")
         cells = []
         for lab in labels:
             a = methods[lab]["asymptotic"]
-            cells += [_fmt(*a["mean_sd"]), _fmt(*a["paper"]) if a["paper"] else "-"]
+            cells += [_fmt(*a["mean_sd"]), _paper_cell(a["paper"], methods[lab]["paper_eta"] is not None)]
         windows = sorted({m["asymptotic_window"] for m in methods.values()})
         lines.append(f"| mean {measure.name} | " + " | ".join(cells) + " |")
-        lines += ["", f"Window: {', '.join(windows)}.", "", "### Tests on time to threshold", "",
-                  "One-way ANOVA across methods on the runs that reached the threshold; pairwise Student's "
-                  "t-tests with raw and Holm-Bonferroni adjusted p; pairwise log-rank tests with never-reaching "
-                  f"runs right-censored at the last {unit}.", ""]
-        lines.append("| Thres. | ANOVA F | ANOVA p | pair | t | p | p (Holm) | log-rank p |")
-        lines.append("|---|---|---|---|---|---|---|---|")
+        lines += _paper_footnote(dom)
+        lines += ["", f"Window: {', '.join(windows)}.", "",
+                  "### Tests on time to threshold, never-reaching runs counted as the budget", "",
+                  f"Sample: the first table's (all runs, never-reaching ones at {budget}). One-way ANOVA across "
+                  "methods; pairwise Student's t-tests with raw and Holm-Bonferroni adjusted p; beside them, "
+                  "pairwise log-rank tests on all runs with the never-reaching ones right-censored at the last "
+                  f"{unit}.",
+                  ""]
+        lines += _tests_rows(dom, "anova", "t_tests", logrank=True)
+        untested = []
         for t in dom["tests"]:
-            an = t["anova"]
-            for k, (tt, lr) in enumerate(zip(t["t_tests"], t["logrank"])):
-                head = [f"{t['threshold']:g}", "-" if an["F"] is None else f"{an['F']:.3g}", _p(an["p"])] if k == 0 \
-                    else ["", "", ""]
-                lines.append("| " + " | ".join(head + [f"{tt['a']} vs {tt['b']}",
-                                                         "-" if tt["t"] is None else f"{tt['t']:.3g}", _p(tt["p"]),
-                                                         _p(tt.get("p_adjusted")), _p(lr["p"])]) + " |")
-        an = dom["asymptotic_tests"]["anova"]
+            untested += _untested(f"{t['threshold']:g}", t["anova"], t["t_tests"])
+            untested += _untested(f"{t['threshold']:g}", {}, t["logrank"], kind="log-rank")
+        lines += _untested_block(untested, "Not tested")
+        lines += ["", "### Tests on time to threshold over the runs that reached it", "",
+                  "Sample: the second table's (only the runs that reached the threshold). One-way ANOVA and pairwise "
+                  "Student's t-tests as above.", ""]
+        lines += _tests_rows(dom, "anova_reached", "t_tests_reached", logrank=False)
+        untested = []
+        for t in dom["tests"]:
+            untested += _untested(f"{t['threshold']:g}", t["anova_reached"], t["t_tests_reached"])
+        lines += _untested_block(untested, "Not tested")
+        at = dom["asymptotic_tests"]
+        an = at["anova"]
         f_stat = "-" if an["F"] is None else f"{an['F']:.3g}"
-        lines += ["", f"Asymptotic performance: ANOVA F = {f_stat}, p = {_p(an['p'])}.", ""]
+        lines += ["", f"Asymptotic performance (all runs): ANOVA F = {f_stat}, p = {_p(an['p'])}."]
+        lines += _untested_block(_untested("asymptotic", an, at["t_tests"]), "Not tested")
+        lines.append("")
     return "\n".join(lines)
 
 
 def write_tables(report: dict, out: Path) -> None:
     with (out / "time_to_threshold.csv").open("w", newline="") as f:
         w = csv.writer(f)
+        # mean/sd: the runs that reached the threshold; mean_capped/sd_capped: never-reaching runs
+        # counted as the budget (the paper's convention, its paper_mean/paper_sd; paper_eta where
+        # the paper's number is at another eta than ours)
         w.writerow(["domain", "method", "eta", "threshold", "mean", "sd", "never_reached", "runs", "paper_mean",
-                    "paper_sd", "mean_capped", "sd_capped"])
+                    "paper_sd", "mean_capped", "sd_capped", "budget", "paper_eta"])
         for env, dom in report["domains"].items():
             for lab, m in dom["methods"].items():
                 for thr, t in m["ttt"].items():
                     p = t["paper"] or (None, None)
-                    w.writerow([env, lab, m["eta"], thr, *t["mean_sd"], t["never"], m["runs"], *p, *t["capped"]])
+                    w.writerow([env, lab, m["eta"], thr, *t["mean_sd"], t["never"], m["runs"], *p, *t["capped"],
+                                m["horizon"], m["paper_eta"]])
     with (out / "asymptotic.csv").open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["domain", "method", "eta", "window", "mean", "sd", "runs", "paper_mean", "paper_sd"])
+        w.writerow(["domain", "method", "eta", "window", "mean", "sd", "runs", "paper_mean", "paper_sd", "paper_eta"])
         for env, dom in report["domains"].items():
             for lab, m in dom["methods"].items():
                 p = m["asymptotic"]["paper"] or (None, None)
-                w.writerow([env, lab, m["eta"], m["asymptotic_window"], *m["asymptotic"]["mean_sd"], m["runs"], *p])
+                w.writerow([env, lab, m["eta"], m["asymptotic_window"], *m["asymptotic"]["mean_sd"], m["runs"], *p,
+                            m["paper_eta"]])
     with (out / "tests.csv").open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["domain", "threshold", "a", "b", "t", "p", "p_holm", "logrank_p", "anova_F", "anova_p"])
+        # *_capped: never-reaching runs counted as the budget; *_reached: only the runs that reached
+        # the threshold; logrank_p: all runs, never-reaching ones censored; note: why a test is missing
+        w.writerow(["domain", "threshold", "a", "b", "t_capped", "p_capped", "p_holm_capped", "anova_F_capped",
+                    "anova_p_capped", "t_reached", "p_reached", "p_holm_reached", "anova_F_reached",
+                    "anova_p_reached", "logrank_p", "note"])
         for env, dom in report["domains"].items():
             for t in dom["tests"]:
-                for tt, lr in zip(t["t_tests"], t["logrank"]):
+                an, anr = t["anova"], t["anova_reached"]
+                for tt, tr, lr in zip(t["t_tests"], t["t_tests_reached"], t["logrank"]):
+                    notes = [f"{k}: {r['note']}" for k, r in (("capped", tt), ("reached", tr), ("log-rank", lr))
+                             if r.get("note")]
                     w.writerow([env, t["threshold"], tt["a"], tt["b"], tt["t"], tt["p"], tt.get("p_adjusted"),
-                                lr["p"], t["anova"]["F"], t["anova"]["p"]])
+                                an["F"], an["p"], tr["t"], tr["p"], tr.get("p_adjusted"), anr["F"], anr["p"],
+                                lr["p"], "; ".join(notes)])
 
 
 def _save_panels(plt, fig, axes, ylabel: str, path: Path) -> Path:
@@ -401,10 +505,12 @@ def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
             for i, (axk, thr) in enumerate(zip(np.atleast_1d(axes), dom["thresholds"])):
                 for method, ms in by_method.items():
                     ms = sorted(ms, key=lambda m: m["eta"])
-                    means = [m["ttt"][f"{thr:g}"]["mean_sd"][0] for m in ms]
+                    # the tables' convention: a never-reaching run counts as the budget
+                    means = [m["ttt"][f"{thr:g}"]["capped"][0] for m in ms]
                     axk.plot([m["eta"] for m in ms], means, "o-", label=method)
                 axk.set(xscale="log", xlabel="eta", title=f"{cmp} {thr:g}")
-            written.append(_save_panels(plt, fig, axes, f"time to threshold ({unit}s)", out / f"eta_grid_{env}.png"))
+            written.append(_save_panels(plt, fig, axes, f"time to threshold ({unit}s, never = budget)",
+                                        out / f"eta_grid_{env}.png"))
 
     fr = [j for j in jobs if j.env == "fourrooms" and (j.path / "subgoals.csv").is_file()]
     if fr:

@@ -159,3 +159,88 @@ def test_every_experiment_preset_runs_on_a_tiny_budget(tmp_path):
     # one job per preset: fourrooms_authors, pinball_authors, paper_*, eta_grid_* (their own sweeps
     # are not expanded inside a command-line sweep over presets)
     assert len(jobs) == len(list(Path(CONF_DIR, "experiment").glob("*.yaml"))) - 1
+
+
+# -- the paper's convention, complete families, declared presets (constructed job directories) --
+def fake_job(root: Path, name: str, env: str, method: str, eta: float, ttt: list, episodes: int = 10,
+             threshold: float = 50, reproduces=None) -> Path:
+    """A finished job whose run ``r`` first falls to ``threshold`` steps at episode ``ttt[r]`` (None: never)."""
+    import json
+
+    import yaml
+
+    d = root / name
+    d.mkdir(parents=True)
+    cfg = {"env": {"name": env, "metrics": {"thresholds": [threshold], "smoothing": 1, "asymptotic_window": 2}},
+           "shaping": {"name": method, "eta": eta}, "episodes": episodes, "reproduces": reproduces}
+    (d / "config.yaml").write_text(yaml.safe_dump(cfg))
+    (d / "summary.json").write_text(json.dumps({}))
+    with (d / "episodes.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["run", "series", "episode", "steps", "terminated"])
+        for r, k in enumerate(ttt):
+            for e in range(1, episodes + 1):
+                w.writerow([r, 0, e, int(threshold) - 10 if k is not None and e >= k else 2 * int(threshold), 1])
+    return d
+
+
+def report_of(root: Path, tmp_path: Path):
+    from srs_torchrl.report import main
+
+    out = tmp_path / "report"
+    assert main([str(root), "--out", str(out), "--no-figures"]) == 0
+    tables = {name: list(csv.DictReader((out / f"{name}.csv").open())) for name in ("time_to_threshold", "tests")}
+    return (out / "report.md").read_text(), tables
+
+
+def test_paper_tables_count_never_reaching_runs_as_the_budget(tmp_path):
+    # issue 15, defect 1: SARSA reaches 50 steps at episodes 2 and 4, one run never (budget 10)
+    root = tmp_path / "jobs"
+    fake_job(root, "0_fourrooms_none", "fourrooms", "none", 0.0, [2, 4, None])
+    fake_job(root, "1_fourrooms_hsrs", "fourrooms", "hsrs", 0.01, [1, 2, 3])
+    fake_job(root, "2_fourrooms_nrs", "fourrooms", "nrs", 0.01, [None, None, None])
+    md, t = report_of(root, tmp_path)
+    sarsa = next(c for c in t["time_to_threshold"] if c["method"] == "SARSA")
+    assert float(sarsa["mean_capped"]) == pytest.approx((2 + 4 + 10) / 3) and sarsa["budget"] == "10"
+    # the comparison table: capped mean (S.D.) [never] beside the paper's 53.9 (17.8); the
+    # reached-only means follow in their own, labelled table, with no paper column
+    capped = f"{np.mean([2, 4, 10]):.2f} ({np.std([2, 4, 10], ddof=1):.2f}) [1] | 53.90 (17.80)"
+    assert f"| 50 | 2.00 (1.00) | 35.90 (11.70) | {capped} | 10.00 (0.00) [3] | 376.00 (444.00) |" in md
+    assert "never reached the threshold counted as the budget (10 episodes)" in md
+    assert "| 50 | 2.00 (1.00) | 3.00 (1.41) [1] | - [3] |" in md and "Sample: only the runs that reached" in md
+    # ANOVA and t-tests on the capped values (the paper's sample), beside the log-rank tests
+    from scipy import stats
+
+    capped_groups = ([1, 2, 3], [2, 4, 10], [10, 10, 10])
+    row = next(r for r in t["tests"] if (r["a"], r["b"]) == ("HSRS", "SARSA"))
+    assert float(row["anova_F_capped"]) == pytest.approx(stats.f_oneway(*capped_groups).statistic)
+    assert float(row["p_capped"]) == pytest.approx(stats.ttest_ind([1, 2, 3], [2, 4, 10]).pvalue)
+    assert row["logrank_p"] != ""
+    # the reached-only family lacks NRS: no ANOVA, the reason in report.md, Holm over all 3 pairs
+    assert row["anova_F_reached"] == "" and "NRS has no value (no run reached the threshold)" in md
+    assert "- 50: ANOVA over HSRS, SARSA, NRS not computed: NRS has no value" in md
+    raw = stats.ttest_ind([1, 2, 3], [2, 4]).pvalue
+    assert float(row["p_holm_reached"]) == pytest.approx(min(1.0, 3 * raw))
+
+
+def test_a_declared_reproduction_preset_gets_the_papers_numbers_marked(tmp_path):
+    # issue 11, part 4: the authors' code values use eta 0.1 on four-rooms (the paper's text: 0.01)
+    root = tmp_path / "jobs"
+    fake_job(root, "0_fourrooms_hsrs", "fourrooms", "hsrs", 0.1, [1, 2], threshold=500, reproduces="authors")
+    fake_job(root, "1_fourrooms_rsrs", "fourrooms", "rsrs", 0.1, [1, 2], threshold=500)  # declares nothing
+    md, t = report_of(root, tmp_path)
+    cells = {c["method"]: c for c in t["time_to_threshold"]}
+    assert float(cells["HSRS"]["paper_mean"]) == 2.17 and float(cells["HSRS"]["paper_eta"]) == 0.01
+    assert cells["RSRS"]["paper_mean"] == ""  # another eta, no declared preset: no paper number
+    assert "| 500 | 1.50 (0.71) | 2.17 (1.54) † | 1.50 (0.71) | - |" in md
+    assert "HSRS: ours eta 0.1 (`reproduces: authors`), the paper's eta 0.01" in md
+
+
+def test_the_authors_presets_declare_what_they_reproduce():
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(CONF_DIR, version_base="1.3"):
+        assert compose("config", overrides=["output_dir=/tmp/unused"]).reproduces is None
+        for preset in ("fourrooms_authors", "pinball_authors"):
+            cfg = compose("config", overrides=[f"experiment={preset}", "output_dir=/tmp/unused"])
+            assert cfg.reproduces == "authors", preset

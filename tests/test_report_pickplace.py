@@ -59,7 +59,9 @@ def test_report_reads_epoch_jobs_with_the_papers_success_tables(pickplace_sweep,
     assert float(ttt["DDPG", "0.4"]["mean_capped"]) == pytest.approx(np.mean([3, 3]))
     assert float(ttt["HSRS", "0.8"]["mean_capped"]) == pytest.approx(np.mean([1, 3]))
     assert float(ttt["HSRS", "0.8"]["sd_capped"]) == pytest.approx(np.std([1, 3], ddof=1))
-    assert "counted as the last epoch" in r.stdout
+    # the comparison table is the capped one (with the never-reaching count), the reached-only one labelled
+    assert "never reached the threshold counted as the budget (3 epochs)" in r.stdout
+    assert "| 3.00 (0.00) [1] | 56.60 (37.50) |" in r.stdout and "Sample: only the runs that reached" in r.stdout
     # the paper's numbers (Table: pick and place) beside ours
     assert float(ttt["DDPG", "0.2"]["paper_mean"]) == 28.2 and float(ttt["HSRS", "0.8"]["paper_mean"]) == 156
     asym = {c["method"]: c for c in csv.DictReader((out / "asymptotic.csv").open())}

@@ -5,6 +5,8 @@ defaults:
   - override /env: fourrooms
   - override /agent: fourrooms
 
+# the report shows the paper's numbers beside these runs, marked where eta differs
+reproduces: authors
 agent:
   lr: 0.25
   temperature: 0.01

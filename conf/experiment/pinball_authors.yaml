@@ -7,6 +7,8 @@ defaults:
   - override /env: pinball
   - override /agent: pinball
 
+# the report shows the paper's numbers beside these runs, marked where eta differs
+reproduces: authors
 agent:
   lr: 0.001
   normalize_step: true  # both step sizes divided by ||phi(s)||_2

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
 
 import numpy as np
 from scipy import stats
@@ -50,7 +51,9 @@ def one_way_anova(groups: dict[str, np.ndarray]) -> dict:
         # no variance within any method: F is 0/0 or x/0, not a test
         reason = "no variance within any method (every run of a method has the same value)"
     if reason is None:
-        res = stats.f_oneway(*samples.values())
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", "Precision loss occurred", RuntimeWarning)  # as in pairwise_t_tests
+            res = stats.f_oneway(*samples.values())
         out.update(F=float(res.statistic), p=float(res.pvalue))
     else:
         out["note"] = f"ANOVA over {', '.join(groups)} not computed: {reason}"
@@ -92,7 +95,10 @@ def pairwise_t_tests(groups: dict[str, np.ndarray], correction: str | None = "ho
         row = {"a": a, "b": b, "t": None, "p": None, "mean_a": float(x.mean()) if x.size else None,
                "mean_b": float(y.mean()) if y.size else None, "note": _pair_reason(a, b, x, y)}
         if row["note"] is None:
-            res = stats.ttest_ind(x, y, equal_var=True)
+            with warnings.catch_warnings():
+                # a constant sample (every run capped at the budget) is exact, not a loss of precision
+                warnings.filterwarnings("ignore", "Precision loss occurred", RuntimeWarning)
+                res = stats.ttest_ind(x, y, equal_var=True)
             row.update(t=float(res.statistic), p=float(res.pvalue))
         rows.append(row)
     if correction and rows:
