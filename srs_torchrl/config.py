@@ -175,6 +175,8 @@ class TrainConfig:
     device: str = "cpu"
     threads: int = 1  # torch intra-op threads; small batched ops run fastest on one
     steps_per_batch: int = 1  # env steps per collector batch per env; 1 = exact online SARSA
+    engine: str = "auto"  # auto | fused (one step for all runs: four-rooms, pinball) | collector (any TorchRL env)
+    compile: bool = False  # engine=fused: run its step through torch.compile
     progress: bool = True  # show a progress bar
     checkpoint_interval_s: float = 120.0  # seconds between checkpoints (<job>/ckpt/last.pt)
     resume: Optional[str] = None  # a job directory to continue (same config); outputs go there

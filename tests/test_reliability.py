@@ -10,10 +10,13 @@ import pytest
 from entrypoints import finished_job, start_and_stop, train
 
 JOB = ["runs=1", "episodes=20", "env.max_steps=100", "progress=false", "logger=none"]
+#: The guarantees hold on both engines; each job lasts a few seconds on its engine.
+ENGINE_JOBS = {"collector": [*JOB, "engine=collector"],
+               "fused": ["runs=1", "episodes=400", "env.max_steps=100", "progress=false", "logger=none", "engine=fused"]}
 
 
-def start(job: Path, sig) -> subprocess.Popen:
-    return start_and_stop(job, sig, *JOB, "checkpoint_interval_s=0.2", after_s=0.5)
+def start(job: Path, sig, engine_job=JOB) -> subprocess.Popen:
+    return start_and_stop(job, sig, *engine_job, "checkpoint_interval_s=0.2", after_s=0.5)
 
 
 @pytest.fixture(scope="module")
@@ -21,24 +24,31 @@ def reference(tmp_path_factory):
     return finished_job(tmp_path_factory, *JOB)
 
 
-def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):
+@pytest.fixture(scope="module", params=sorted(ENGINE_JOBS))
+def engine_reference(request, tmp_path_factory):
+    return ENGINE_JOBS[request.param], finished_job(tmp_path_factory, *ENGINE_JOBS[request.param])
+
+
+def test_sigkill_then_resume_is_bit_identical(engine_reference, tmp_path):
+    engine_job, reference = engine_reference
     job = tmp_path / "job"
-    p = start(job, signal.SIGKILL)
+    p = start(job, signal.SIGKILL, engine_job)
     assert p.returncode == -signal.SIGKILL
     assert not (job / "episodes.csv").exists()
-    r = train(*JOB, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
+    r = train(*engine_job, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
     assert r.returncode == 0, r.stderr[-2000:]
     assert (job / "episodes.csv").read_bytes() == (reference / "episodes.csv").read_bytes()
 
 
-def test_sigint_writes_checkpoint_and_partial_summary_then_resumes(reference, tmp_path):
+def test_sigint_writes_checkpoint_and_partial_summary_then_resumes(engine_reference, tmp_path):
+    engine_job, reference = engine_reference
     job = tmp_path / "job"
-    p = start(job, signal.SIGINT)
+    p = start(job, signal.SIGINT, engine_job)
     assert p.returncode == 130, p.stderr.read()[-2000:] if p.stderr else ""
     partial = json.loads((job / "summary_partial.json").read_text())
     assert partial["partial"] and len(partial["episodes_finished_per_run"]) == 10
     assert (job / "episodes.csv.partial").exists() and not (job / "summary.json").exists()
-    r = train(*JOB, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
+    r = train(*engine_job, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
     assert r.returncode == 0, r.stderr[-2000:]
     assert (job / "episodes.csv").read_bytes() == (reference / "episodes.csv").read_bytes()
     assert not (job / "summary_partial.json").exists()
@@ -74,10 +84,11 @@ def test_bad_values_fail_before_training(tmp_path, override, match):
     assert not (job / "config.yaml").exists()
 
 
-def test_non_finite_values_stop_loudly(tmp_path):
+@pytest.mark.parametrize("engine", ["fused", "collector"])
+def test_non_finite_values_stop_loudly(tmp_path, engine):
     job = tmp_path / "job"
     r = train("runs=1", "episodes=50", "env.max_steps=200", "progress=false", "logger=none", "agent.lr=1e30",
-              "shaping.eta=1e30", "checkpoint_interval_s=0", f"hydra.run.dir={job}")
+              "shaping.eta=1e30", "checkpoint_interval_s=0", f"engine={engine}", f"hydra.run.dir={job}")
     assert r.returncode == 2
     assert "non-finite td_error" in r.stderr and "of run" in r.stderr and "at step" in r.stderr
     assert (job / "ckpt" / "last.pt").exists()  # the last good checkpoint is kept

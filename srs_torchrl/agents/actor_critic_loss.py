@@ -10,6 +10,7 @@ from tensordict.utils import NestedKey
 from torchrl.modules import ProbabilisticActor
 from torchrl.objectives import LossModule
 
+from srs_torchrl.agents.sarsa_loss import td0_target
 from srs_torchrl.agents.td0 import TD0TargetMixin
 
 __all__ = ["AC_VARIANTS", "ActorCriticLoss"]
@@ -132,7 +133,7 @@ class ActorCriticLoss(TD0TargetMixin, LossModule):
             v_next = self._value(nxt_td, next_action)
             reward = nxt.get(keys.reward).reshape(batch).to(value.dtype)
             terminated = nxt.get(keys.terminated).reshape(batch)
-            target = reward + self.gamma * torch.where(terminated, torch.zeros_like(v_next), v_next)
+            target = td0_target(reward, v_next, terminated, self.gamma)
         td_error = target - value
         dist = self.actor_network.get_dist(cur)
         log_prob = dist.log_prob(action)

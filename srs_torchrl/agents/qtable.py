@@ -6,7 +6,21 @@ from tensordict.nn import InteractionType, TensorDictModule, TensorDictSequentia
 from torch import nn
 from torchrl.modules import ProbabilisticActor
 
-__all__ = ["QTable", "BoltzmannLogits", "GumbelCategorical", "boltzmann_actor"]
+__all__ = ["QTable", "BoltzmannLogits", "GumbelCategorical", "boltzmann_actor", "gumbel_max"]
+
+
+def gumbel_max(logits: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    """A sample of ``softmax(logits)`` from uniforms ``u`` (same shape): ``argmax(logits + G)``
+    with ``G = -log(-log(u))``. ``u`` is clamped in place away from 0. The policy's
+    ``GumbelCategorical.sample`` and the fused engine both draw ``u`` with ``torch.rand`` and
+    call this.
+
+    Examples:
+        >>> gumbel_max(torch.tensor([[0.0, 50.0]]), torch.tensor([[0.5, 0.5]])).tolist()
+        [1]
+    """
+    gumbel = -torch.log(-torch.log(u.clamp_(min=torch.finfo(u.dtype).tiny)))
+    return (logits + gumbel).argmax(-1)
 
 
 class GumbelCategorical(torch.distributions.Categorical):
@@ -29,8 +43,7 @@ class GumbelCategorical(torch.distributions.Categorical):
     def sample(self, sample_shape=torch.Size()):
         shape = torch.Size(sample_shape) + self.logits.shape
         u = torch.rand(shape, dtype=self.logits.dtype, device=self.logits.device)
-        gumbel = -torch.log(-torch.log(u.clamp_(min=torch.finfo(u.dtype).tiny)))
-        return (self.logits.expand(shape) + gumbel).argmax(-1)
+        return gumbel_max(self.logits.expand(shape), u)
 
 
 class QTable(nn.Module):

@@ -11,12 +11,25 @@ from torchrl.objectives import LossModule
 from srs_torchrl.agents.qtable import QTable
 from srs_torchrl.agents.td0 import TD0TargetMixin
 
-__all__ = ["SARSALoss", "SARSA_TARGETS"]
+__all__ = ["SARSALoss", "SARSA_TARGETS", "td0_target"]
 
 #: ``sarsa``: Q(s', a') with a' the action executed next (true SARSA).
 #: ``expected``: sum_a' pi(a'|s') Q(s', a') (expected SARSA).
 #: ``fresh``: Q(s', a') with a' freshly sampled from pi(.|s') (the authors' code).
 SARSA_TARGETS = ("sarsa", "expected", "fresh")
+
+
+def td0_target(reward: torch.Tensor, next_value: torch.Tensor, terminated: torch.Tensor, gamma: float) -> torch.Tensor:
+    """The one-step TD target ``r + gamma * v' * (1 - terminated)`` (a truncation bootstraps).
+
+    The SARSA and actor-critic losses and the fused engine all compute their target here; the
+    TD error is ``target - v``.
+
+    Examples:
+        >>> td0_target(torch.tensor([0.5]), torch.tensor([2.0]), torch.tensor([False]), 0.5)
+        tensor([1.5000])
+    """
+    return reward + gamma * torch.where(terminated, torch.zeros_like(next_value), next_value)
 
 
 class SARSALoss(TD0TargetMixin, LossModule):
@@ -105,7 +118,7 @@ class SARSALoss(TD0TargetMixin, LossModule):
             v_next = self.next_value(q_next, next_action)
             reward = nxt.get(keys.reward).reshape(q.shape)
             terminated = nxt.get(keys.terminated).reshape(q.shape)
-            target = reward + self.gamma * torch.where(terminated, torch.zeros_like(v_next), v_next)
+            target = td0_target(reward, v_next, terminated, self.gamma)
         td_error = target - q
         mask = tensordict.get(keys.mask, None)
         if mask is not None:

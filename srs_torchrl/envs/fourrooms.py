@@ -10,7 +10,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-__all__ = ["FOURROOMS_LAYOUT", "FourRoomsEnv", "parse_layout"]
+__all__ = ["FOURROOMS_LAYOUT", "FourRoomsEnv", "parse_layout", "fourrooms_move", "sutton_slip_draws"]
 
 #: The paper's 13 x 13 layout (``w`` = wall); free cells are numbered row-major from 0.
 FOURROOMS_LAYOUT = """\
@@ -71,6 +71,33 @@ def parse_layout(layout: str) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]
             inside = 0 <= ni < height and 0 <= nj < width
             table[s, a] = grid[ni, nj] if inside and grid[ni, nj] >= 0 else s
     return torch.tensor(cells, dtype=torch.long), table, grid
+
+
+def sutton_slip_draws(generator: torch.Generator, n: int, device=None) -> tuple[torch.Tensor, torch.Tensor]:
+    """The random numbers of one ``"sutton"`` slip step of ``n`` envs, in the env's order:
+    ``u`` ``[n]`` uniform in [0, 1) and ``shift`` ``[n]`` in 1..3 (both drawn whatever the slip)."""
+    u = torch.rand(n, generator=generator, device=device)
+    shift = torch.randint(1, len(ACTION_OFFSETS), (n,), generator=generator, device=device)
+    return u, shift
+
+
+def fourrooms_move(table: torch.Tensor, state: torch.Tensor, action: torch.Tensor, slip: float,
+                   u: torch.Tensor | None = None, shift: torch.Tensor | None = None) -> torch.Tensor:
+    """The four-rooms dynamics (``"sutton"`` slip) as a pure function of tensors.
+
+    With probability ``slip`` (``u < slip``) the executed action is one of the other three,
+    ``(action + shift) % 4``; the next state is ``table[state, executed]`` (a move into a wall
+    stays). ``FourRoomsEnv._step`` and the fused training engine both call this.
+
+    Examples:
+        >>> _, table, _ = parse_layout(FOURROOMS_LAYOUT)
+        >>> fourrooms_move(table, torch.tensor([0, 0]), torch.tensor([1, 1]), 0.0).tolist()
+        [1, 1]
+    """
+    executed = action
+    if slip != 0.0:
+        executed = torch.where(u < slip, (action + shift) % table.shape[1], action)
+    return table[state, executed]
 
 
 class FourRoomsEnv(EnvBase):
@@ -174,19 +201,17 @@ class FourRoomsEnv(EnvBase):
             device=self.device,
         )
 
-    def _executed_action(self, action: torch.Tensor) -> torch.Tensor:
-        """The intended action, or the slip replacement (``"sutton"`` mode)."""
+    def slip_draws(self) -> tuple[torch.Tensor, torch.Tensor] | tuple[None, None]:
+        """The random numbers of the next ``"sutton"`` step of every env (none without slip)."""
         if self.slip == 0.0:
-            return action
-        u = torch.rand(self.batch_size, generator=self.rng, device=self.device)
-        # One of the three other actions, uniformly: action + {1, 2, 3} mod 4.
-        shift = torch.randint(1, self.n_actions, self.batch_size, generator=self.rng, device=self.device)
-        return torch.where(u < self.slip, (action + shift) % self.n_actions, action)
+            return None, None
+        u, shift = sutton_slip_draws(self.rng, self.batch_size.numel(), self.device)
+        return u.reshape(self.batch_size), shift.reshape(self.batch_size)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").reshape(self.batch_size).long()
         if self.slip_mode == "sutton":
-            next_state = self.table[self.state, self._executed_action(action)]
+            next_state = fourrooms_move(self.table, self.state, action, self.slip, *self.slip_draws())
         else:
             next_state = self.table[self.state, action]
             if self.slip > 0.0:

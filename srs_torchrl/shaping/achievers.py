@@ -21,6 +21,14 @@ class Achiever(nn.Module):
         if self.indices is not None and len(self.indices) == 0:
             raise ValueError("indices is empty: name at least one observation dim, or pass None for all")
 
+    def rows(self, index: torch.Tensor) -> Achiever:
+        """This achiever for the envs ``index`` of its batch (per-env parameters indexed).
+
+        The fused engine steps only the runs still learning; an achiever with one parameter
+        per env (a radius per subgoal of every env) must follow that selection.
+        """
+        return self
+
     def select(self, obs: torch.Tensor) -> torch.Tensor:
         return obs if self.indices is None else obs[..., self.indices]
 
@@ -66,6 +74,11 @@ class RadiusAchiever(Achiever):
             raise ValueError(f"radius={radius} must be finite and > 0")
         self.register_buffer("radius", r)
 
+    def rows(self, index: torch.Tensor) -> RadiusAchiever:
+        if self.radius.ndim < 2 or self.radius.shape[0] == 1:
+            return self
+        return RadiusAchiever(self.radius[index], self.indices)
+
     def forward(self, obs: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
         x = self.select(obs).to(centres.dtype).unsqueeze(-2)
         dist2 = ((x - centres) ** 2).sum(-1)
@@ -91,6 +104,11 @@ class BoxAchiever(Achiever):
         if torch.isnan(hw).any() or (hw <= 0).any():
             raise ValueError(f"half_widths={half_widths} must be > 0")
         self.register_buffer("half_widths", hw)
+
+    def rows(self, index: torch.Tensor) -> BoxAchiever:
+        if self.half_widths.ndim < 3 or self.half_widths.shape[0] == 1:
+            return self
+        return BoxAchiever(self.half_widths[index], self.indices)
 
     def forward(self, obs: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
         x = self.select(obs).to(centres.dtype).unsqueeze(-2)

@@ -11,11 +11,55 @@ from srs_torchrl.shaping.achievers import Achiever, ExactAchiever
 from srs_torchrl.shaping.potentials import CounterPotential, Potential
 from srs_torchrl.shaping.series import SubgoalSeries
 
-__all__ = ["SubgoalShaping", "TERMINAL_POTENTIALS"]
+__all__ = ["SubgoalShaping", "TERMINAL_POTENTIALS", "advance_subgoals", "shaping_term"]
 
 #: ``zero``: Phi(terminal) = 0 (Grzes 2017; policy invariant in episodic tasks).
 #: ``authors``: never zeroed, as in the paper authors' code.
 TERMINAL_POTENTIALS = ("zero", "authors")
+
+
+def advance_subgoals(hits: torch.Tensor, node: torch.Tensor, count: torch.Tensor, successors: torch.Tensor):
+    """One step of the subgoal bookkeeping, a pure function of flat tensors.
+
+    Args:
+        hits: ``[n, K]`` bool, which (real) subgoals the new observation achieves.
+        node: ``[n]`` the abstract state (last subgoal achieved, 0 for none).
+        count: ``[n]`` subgoals achieved in order so far.
+        successors: ``[n or 1, K + 1, K + 1]`` the series' graph (:class:`SubgoalSeries`).
+
+    Returns:
+        ``(new_node, new_count, on_subgoal)``: a successor of ``node`` that is achieved
+        advances both (at most one per step: the lowest index wins); ``on_subgoal`` says
+        whether any subgoal is achieved, order ignored (the naive potential's input).
+        ``SubgoalShaping`` and the fused engine both call this.
+
+    Examples:
+        >>> succ = SubgoalSeries.ordered([[25, 62]]).successors
+        >>> advance_subgoals(torch.tensor([[True, False]]), torch.tensor([0]), torch.tensor([0]), succ)
+        (tensor([1]), tensor([1]), tensor([True]))
+    """
+    if successors.shape[0] == 1:
+        succ = successors[0][node]
+    else:
+        succ = successors[torch.arange(node.shape[0], device=node.device), node]
+    cand = succ[:, 1:] & hits
+    advance = cand.any(-1)
+    # The first achieved successor (lowest index) wins; argmax on bool-as-int picks it.
+    new_node = torch.where(advance, cand.to(torch.uint8).argmax(-1) + 1, node)
+    return new_node, count + advance.to(count.dtype), hits.any(-1)
+
+
+def shaping_term(phi: torch.Tensor, phi_next: torch.Tensor, terminated: torch.Tensor, gamma: float,
+                 terminal_potential: str = "zero") -> torch.Tensor:
+    """``gamma * Phi(h') - Phi(h)``, with ``Phi(h') = 0`` at a termination under ``"zero"``.
+
+    Examples:
+        >>> shaping_term(torch.tensor([0.0]), torch.tensor([1.0]), torch.tensor([False]), 0.5)
+        tensor([0.5000])
+    """
+    if terminal_potential == "zero":
+        phi_next = torch.where(terminated, torch.zeros_like(phi_next), phi_next)
+    return gamma * phi_next - phi
 
 
 class SubgoalShaping(Transform):
@@ -128,16 +172,7 @@ class SubgoalShaping(Transform):
         """New node, count and on-subgoal flag after observing ``obs``; all flat ``[n]``."""
         flat_obs = self._flat(obs, batch)
         hits = self.achiever(flat_obs, self.centres) & self.valid  # [n, K]
-        node = node.reshape(-1)
-        if self.successors.shape[0] == 1:
-            succ = self.successors[0][node]
-        else:
-            succ = self.successors[torch.arange(node.shape[0], device=node.device), node]
-        cand = succ[:, 1:] & hits
-        advance = cand.any(-1)
-        # The first achieved successor (lowest index) wins; argmax on bool-as-int picks it.
-        new_node = torch.where(advance, cand.to(torch.uint8).argmax(-1) + 1, node)
-        return new_node, count.reshape(-1) + advance.to(count.dtype), hits.any(-1)
+        return advance_subgoals(hits, node.reshape(-1), count.reshape(-1), self.successors)
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         shape = self._state_shape(tensordict_reset.batch_size)
@@ -170,11 +205,9 @@ class SubgoalShaping(Transform):
         new_node, new_count, on_subgoal = new_node.reshape(shape), new_count.reshape(shape), on_subgoal.reshape(shape)
         phi_next = self.potential(new_count, new_node, on_subgoal).reshape(shape)
         terminated = next_tensordict.get(self.terminated_key).reshape(shape)
-        phi_target = phi_next
-        if self.terminal_potential == "zero":
-            phi_target = torch.where(terminated, torch.zeros_like(phi_next), phi_next)
         reward = next_tensordict.get(self.reward_key)
-        shaping = (self.gamma * phi_target - phi.reshape(shape)).reshape(reward.shape)
+        shaping = shaping_term(phi.reshape(shape), phi_next, terminated, self.gamma,
+                               self.terminal_potential).reshape(reward.shape)
         if not self.potential.stationary:  # a learned potential trains on the env reward of every step
             done = next_tensordict.get(self.done_key, default=terminated).reshape(shape)
             self.potential.observe(reward.reshape(shape), node.reshape(shape), new_node, terminated, done, self.gamma)

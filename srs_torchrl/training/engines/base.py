@@ -1,0 +1,212 @@
+"""What every on-policy engine shares: the episode log, the stats, the progress bar, the
+TensorBoard window, the checkpoint cadence and the SIGINT stop. An engine only steps and learns."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import torch
+
+from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError, catch_sigint
+from srs_torchrl.training.episode_log import EpisodeLog
+
+__all__ = ["OnPolicyEngine", "TrainStats", "check_finite"]
+
+
+@dataclass
+class TrainStats:
+    env_steps: int = 0       # env steps of learning runs (a finished run's steps no longer count)
+    iterations: int = 0      # batched steps (collector: batches)
+    wall_s: float = 0.0
+    td_error_sum: float = 0.0
+    td_error_count: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+def check_finite(name: str, value: torch.Tensor, runs: torch.Tensor, step: int) -> None:
+    """Raises :class:`NonFiniteError` naming the first run whose ``value`` is NaN or infinite.
+
+    ``value`` is ``[m, ...]`` over the runs ``runs`` ``[m]`` (their env indices)."""
+    bad = ~torch.isfinite(value)
+    if bool(bad.any()):
+        i = int(torch.nonzero(bad.reshape(bad.shape[0], -1).any(-1))[0])
+        raise NonFiniteError(f"non-finite {name} ({value.reshape(value.shape[0], -1)[i][0].item()}) at step "
+                             f"{step} of run {int(runs[i])}; the last good checkpoint is kept")
+
+
+class OnPolicyEngine:
+    """Runs every env of the batch until each has learned for exactly ``episodes`` episodes.
+
+    Subclasses implement ``_open(resume)`` (build the loop state, or restore it),
+    ``_iterate() -> bool`` (one batched step and its update; True when every run is done),
+    ``_close()`` and ``engine_state()`` / ``_restore(state)`` for checkpoints. The base class
+    owns the loop: checkpoints every ``checkpointer.interval_s``, SIGINT (a checkpoint, then
+    :class:`Interrupted`), the progress bar over finished episodes and the TensorBoard
+    scalars of the episodes finished since the last log.
+
+    Args:
+        experiment: env, policy, loss and optimizer from :func:`build_experiment`.
+        episodes: the episode budget of every run.
+        logger: a torchrl logger (or None); ``log_interval`` in iterations.
+        progress: a tqdm bar over finished episodes.
+    """
+
+    #: Scalars are logged every ``log_interval`` iterations but at most this often: a fused
+    #: engine iterates thousands of times a second.
+    MIN_LOG_S = 0.5
+
+    def __init__(self, experiment, episodes: int, logger=None, log_interval: int = 50, progress: bool = False):
+        if episodes < 1:
+            raise ValueError(f"episodes={episodes} must be >= 1")
+        self.x = experiment
+        self.episodes = int(episodes)
+        self.logger = logger
+        self.log_interval = max(int(log_interval), 1)
+        self.progress = progress
+        self.n_envs = experiment.env.batch_size.numel()
+        self.episode_log = EpisodeLog(experiment.series_labels, self.episodes)
+        self.stats = TrainStats()
+        self._bar = None
+        self._logged_filled = torch.zeros(self.n_envs, dtype=torch.long)
+
+    # -- to implement --------------------------------------------------------------------------
+    def _open(self, resume: dict | None) -> None:
+        raise NotImplementedError
+
+    def _iterate(self) -> bool:
+        raise NotImplementedError
+
+    def _close(self) -> None:
+        pass
+
+    def engine_state(self) -> dict:
+        raise NotImplementedError
+
+    def _restore(self, state: dict) -> None:
+        raise NotImplementedError
+
+    # -- shared --------------------------------------------------------------------------------
+    def learned_potential(self):
+        """The env's learned (non-stationary) potential, if its shaping has one."""
+        transforms = getattr(self.x.env, "transform", None)
+        for t in (transforms if transforms is not None else []):
+            pot = getattr(t, "potential", None)
+            if pot is not None and not pot.stationary:
+                return pot
+        return None
+
+    def state_dict(self) -> dict:
+        """Everything that determines the rest of the job (CPU: bit-identical continuation)."""
+        pot = self.learned_potential()
+        return {
+            "engine": type(self).__name__,
+            "episode_log": self.episode_log.state_dict(),
+            "torch_rng": torch.get_rng_state(),
+            "loss": self.x.loss.state_dict(),
+            "policy": self.x.policy.state_dict(),
+            "optimizer": self.x.optimizer.state_dict(),
+            "learned_potential": None if pot is None else {k: v.clone() for k, v in pot.named_buffers()},
+            "stats": {"env_steps": self.stats.env_steps, "iterations": self.stats.iterations,
+                      "wall_s": self._wall_before + time.perf_counter() - self._t0},
+            **self.engine_state(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        if state.get("engine") != type(self).__name__:
+            raise ValueError(f"the checkpoint was written by engine {state.get('engine')!r}, this job runs "
+                             f"{type(self).__name__}: resume with the job's own engine= setting")
+        self.x.loss.load_state_dict(state["loss"])
+        self.x.policy.load_state_dict(state["policy"])
+        self.x.optimizer.load_state_dict(state["optimizer"])
+        pot = self.learned_potential()
+        if pot is not None and state.get("learned_potential") is not None:
+            for k, v in state["learned_potential"].items():
+                setattr(pot, k, v.clone())  # values and open segments (sized lazily: assigned, not copied)
+        self.episode_log.load_state_dict(state["episode_log"])
+        self._logged_filled = self.episode_log.filled.clone()
+        self.stats.env_steps = state["stats"]["env_steps"]
+        self.stats.iterations = state["stats"]["iterations"]
+        self._wall_before = state["stats"]["wall_s"]
+        self._restore(state)
+        torch.set_rng_state(state["torch_rng"])  # last: building the loop state may have drawn from it
+
+    def run(self, checkpointer: Checkpointer | None = None, resume: dict | None = None) -> EpisodeLog:
+        """Trains until every run has its episodes; returns the episode log.
+
+        With a ``checkpointer``, writes a checkpoint every ``interval_s`` seconds and on SIGINT
+        (then raises :class:`Interrupted`). ``resume`` is a loaded checkpoint to continue from.
+        """
+        self._t0 = time.perf_counter()
+        self._wall_before = 0.0
+        self._open(resume)
+        if resume is not None:
+            self.load_state_dict(resume)
+        with catch_sigint(checkpointer is not None) as interrupted:
+            if self.progress:
+                from tqdm.auto import tqdm
+
+                self._bar = tqdm(total=self.n_envs * self.episodes, initial=self.episode_log.num_rows, unit="ep",
+                                 desc="episodes", smoothing=0.05, mininterval=2.0)
+            self._t_log, self._steps_at_log = time.perf_counter(), self.stats.env_steps
+            try:
+                while not self._iterate():
+                    self.stats.iterations += 1
+                    if (self.logger is not None and self.stats.iterations % self.log_interval == 0
+                            and time.perf_counter() - self._t_log >= self.MIN_LOG_S):
+                        self._log_scalars()
+                    if checkpointer is not None and (interrupted or checkpointer.due()):
+                        checkpointer.save(self.state_dict())
+                        if interrupted:
+                            raise Interrupted(f"interrupted after {self.stats.env_steps} env steps; checkpoint in "
+                                              f"{checkpointer.path}")
+                self.stats.iterations += 1
+                if self.logger is not None:
+                    self._log_scalars()
+            finally:
+                self._close()
+                if self._bar is not None:
+                    self._bar.close()
+                    self._bar = None
+        self.stats.wall_s = self._wall_before + time.perf_counter() - self._t0
+        return self.episode_log
+
+    def _episodes_ended(self, count: int) -> None:
+        if self._bar is not None:
+            self._bar.update(count)
+
+    def _observe_td(self, td_abs: torch.Tensor) -> None:
+        """Adds learned transitions' absolute TD errors to the logged mean (when logging)."""
+        if self.logger is not None:
+            self.stats.td_error_sum += float(td_abs.sum())
+            self.stats.td_error_count += int(td_abs.numel())
+
+    def _log_scalars(self) -> None:
+        step = self.stats.env_steps
+        now = time.perf_counter()
+        lg = self.logger
+        lg.log_scalar("charts/SPS", (step - self._steps_at_log) / max(now - self._t_log, 1e-9), step=step)
+        self._t_log, self._steps_at_log = now, step
+        potential = self.learned_potential()
+        if potential is not None:  # its value of every abstract state, averaged over runs
+            for k in range(potential.values.shape[-1]):
+                lg.log_scalar(f"potential/value_node{k}", potential.values[:, k].mean().item(), step=step)
+        if self.stats.td_error_count:
+            lg.log_scalar("losses/td_error_abs_mean", self.stats.td_error_sum / self.stats.td_error_count, step=step)
+            self.stats.td_error_sum, self.stats.td_error_count = 0.0, 0
+        # The episodes finished since the last log, read from the log itself (nothing accumulates per step).
+        log = self.episode_log
+        cols = torch.arange(log.episodes).unsqueeze(0)
+        window = (cols >= self._logged_filled.unsqueeze(1)) & (cols < log.filled.unsqueeze(1))
+        self._logged_filled = log.filled.clone()
+        if not bool(window.any()):
+            return
+        steps = log.data["steps"][window].double()
+        lg.log_scalar("charts/episode_steps_mean", steps.mean().item(), step=step)
+        for q in (0.1, 0.5, 0.9):
+            lg.log_scalar(f"charts/episode_steps_q{int(q * 100):02d}", steps.quantile(q).item(), step=step)
+        lg.log_scalar("charts/episode_env_return_mean", log.data["env_return"][window].mean().item(), step=step)
+        lg.log_scalar("charts/episode_shaped_return_mean", log.data["shaped_return"][window].mean().item(), step=step)
+        lg.log_scalar("charts/subgoals_reached_mean", log.data["subgoals"][window].double().mean().item(), step=step)
+        lg.log_scalar("charts/episodes_logged", float(log.num_rows), step=step)
+
+

@@ -1,0 +1,343 @@
+"""One job runner: the job directory, config and resume checks, checkpoints, SIGINT and partial
+outputs, the summary and the logger, around an engine that only steps and learns.
+
+An episode-budget job (four-rooms, pinball) drives an on-policy engine (``engine=fused``, the
+fast path for the built-in domains, or ``engine=collector``, TorchRL's Collector for any env);
+an epoch-budget job (pick-and-place) drives the off-policy DDPG trainer.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import subprocess
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from srs_torchrl.training.builders import build_experiment
+from srs_torchrl.training.checkpoint import Checkpointer, Interrupted
+
+__all__ = ["run_job", "check_config", "job_directory", "make_engine", "RESUME_FREE_KEYS", "ENGINES"]
+
+log = logging.getLogger("srs_torchrl.train")
+
+#: Keys that may differ between a job and its resumption (they do not change the results).
+RESUME_FREE_KEYS = ("output_dir", "resume", "progress", "checkpoint_interval_s", "threads", "logger")
+
+#: ``auto``: ``fused`` where the job allows it (the built-in domains' learners), else ``collector``.
+ENGINES = ("auto", "fused", "collector")
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
+                             text=True, timeout=10)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def write_series_csv(experiment, path: Path, domain: str) -> None:
+    """The subgoal series the job used, one row per subgoal, in the input CSV schema."""
+    from srs_torchrl.shaping.sources import STATE_COLUMNS
+
+    series = experiment.series
+    columns = list(STATE_COLUMNS.get(domain, [f"x{i}" for i in range(series.state_dim)]))
+    if len(columns) != series.state_dim:
+        columns = [f"x{i}" for i in range(series.state_dim)]
+    seen = set()
+    with path.open("w") as f:
+        f.write(",".join(["series", "order", *columns]) + "\n")
+        for n in range(series.num_series):
+            label = int(series.labels[n])
+            if label in seen:
+                continue
+            seen.add(label)
+            for k in range(int(series.lengths[n])):
+                values = [f"{v:.10g}" for v in series.centres[n, k].tolist()]
+                f.write(",".join([str(label), str(k + 1), *values]) + "\n")
+
+
+def flat_hparams(cfg: DictConfig) -> dict:
+    """The resolved config as flat ``a.b.c -> scalar`` pairs for TensorBoard's hparams tab."""
+    out = {}
+
+    def walk(node, prefix):
+        for key, value in node.items():
+            name = f"{prefix}{key}"
+            if isinstance(value, dict):
+                walk(value, name + ".")
+            elif isinstance(value, (int, float, str, bool)):
+                out[name] = value
+            else:
+                out[name] = str(value)
+
+    walk(OmegaConf.to_container(cfg, resolve=True), "")
+    out.pop("output_dir", None)
+    return out
+
+
+def log_hparams(logger, cfg: DictConfig, summary: dict, asymptotic_key: str) -> None:
+    """The job's config beside its measures in TensorBoard's HPARAMS tab."""
+    nan = float("nan")
+    metrics = {f"hparam/{asymptotic_key}": summary[asymptotic_key]["mean"] if summary[asymptotic_key]["mean"]
+               is not None else nan}
+    for thr, v in summary["time_to_threshold"].items():
+        metrics[f"hparam/time_to_threshold_{thr}"] = nan if v["mean"] is None else v["mean"]
+    logger.experiment.add_hparams(flat_hparams(cfg), metrics, run_name=".")
+    logger.experiment.flush()
+
+
+def threshold_text(summary: dict) -> str:
+    return ", ".join(f"{k}: {v['mean'] if v['mean'] is None else round(v['mean'], 2)} ({v['never_reached']} never)"
+                     for k, v in summary["time_to_threshold"].items())
+
+
+def make_logger(cfg: DictConfig, out: Path):
+    if cfg.logger.name == "none":
+        return None
+    if cfg.logger.name == "tensorboard":
+        from torchrl.record.loggers import TensorboardLogger
+
+        return TensorboardLogger(exp_name="tb", log_dir=str(out))
+    raise ValueError(f"logger.name={cfg.logger.name!r}: expected tensorboard or none")
+
+
+def check_config(cfg: DictConfig) -> None:
+    """Value checks that types alone do not catch; each message names the key."""
+    for key in ("shaping.eta", "agent.lr", "agent.gamma"):
+        value = OmegaConf.select(cfg, key)
+        if value is not None and (not math.isfinite(float(value)) or float(value) < 0):
+            raise ValueError(f"{key}={value}: expected a finite number >= 0")
+    thresholds = list(cfg.env.metrics.thresholds)
+    if not thresholds or any(not (float(t) > 0 and math.isfinite(float(t))) for t in thresholds):
+        raise ValueError(f"env.metrics.thresholds={thresholds}: expected a non-empty list of positive numbers")
+    for key in ("runs", "episodes", "threads", "steps_per_batch"):
+        if OmegaConf.select(cfg, key) is not None and int(cfg[key]) < 1:
+            raise ValueError(f"{key}={cfg[key]}: expected an integer >= 1")
+    if cfg.engine not in ENGINES:
+        raise ValueError(f"engine={cfg.engine!r}: expected one of {ENGINES}")
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def job_directory(cfg: DictConfig) -> Path:
+    """Where the job writes: a new directory, or the job being resumed (checked against cfg)."""
+    import yaml
+
+    if cfg.resume is None:
+        out = Path(cfg.output_dir)
+        if any((out / name).exists() for name in ("summary.json", "episodes.csv", "epochs.csv", "ckpt")):
+            raise ValueError(f"{out} already holds a job: refusing to overwrite it (resume={out} continues it)")
+        return out
+    out = Path(cfg.resume)
+    if not (out / "config.yaml").is_file() or not (out / "ckpt" / "last.pt").is_file():
+        raise ValueError(f"resume={cfg.resume}: not a job directory with a checkpoint "
+                         "(expected config.yaml and ckpt/last.pt in it)")
+    if (out / "summary.json").is_file():
+        raise ValueError(f"resume={cfg.resume}: that job has already finished (summary.json exists)")
+    saved = _flat(yaml.safe_load((out / "config.yaml").read_text()))
+    current = _flat(OmegaConf.to_container(cfg, resolve=True))
+    free = lambda k: k.split(".")[0] in RESUME_FREE_KEYS  # noqa: E731
+    diff = sorted(k for k in set(saved) | set(current) if not free(k) and saved.get(k) != current.get(k))
+    if diff:
+        shown = ", ".join(f"{k}: job {saved.get(k)!r} vs now {current.get(k)!r}" for k in diff[:5])
+        raise ValueError(f"resume={cfg.resume} belongs to another config ({shown}); give the job's own overrides")
+    return out
+
+
+def make_engine(cfg: DictConfig, experiment, logger=None):
+    """The on-policy engine ``cfg.engine`` names (``auto``: fused where the job allows it)."""
+    from srs_torchrl.training.engines import CollectorEngine, fused_engine_for
+
+    kwargs = dict(logger=logger, log_interval=cfg.logger.log_interval, progress=cfg.progress)
+    fused, why = fused_engine_for(experiment)
+    if cfg.steps_per_batch != 1:
+        fused, why = None, f"steps_per_batch={cfg.steps_per_batch} (the fused engine is exact online learning, 1)"
+    if cfg.engine == "fused" and fused is None:
+        raise ValueError(f"engine=fused cannot run this job: {why}; use engine=collector (or engine=auto)")
+    if cfg.engine == "collector" or fused is None:
+        if cfg.engine == "auto":
+            log.info("engine=auto: the Collector engine (%s)", why)
+        return CollectorEngine(experiment, cfg.episodes, cfg.steps_per_batch, **kwargs)
+    return fused(experiment, cfg.episodes, compile=cfg.compile, **kwargs)
+
+
+# -- the two kinds of job ---------------------------------------------------------------------------
+class _EpisodeJob:
+    """Four-rooms, pinball: an episode budget, episodes.csv, time to threshold in episodes."""
+
+    name = "episodes"
+
+    def __init__(self, cfg):
+        if cfg.episodes is None:
+            raise ValueError(f"env={cfg.env.name!r} has no episode budget: give episodes=N")
+
+    def engine(self, cfg, x, logger):
+        return make_engine(cfg, x, logger)
+
+    def metadata(self, x) -> dict:
+        return {"n_envs": x.env.batch_size.numel()}
+
+    def write_inputs(self, x, cfg, out):
+        if x.series is not None:
+            write_series_csv(x, out / "subgoals.csv", cfg.env.name)
+
+    def _measures(self, engine, cfg):
+        log_, n, m = engine.episode_log, engine.n_envs, cfg.env.metrics
+        steps = log_.matrix("steps", n, cfg.episodes)
+        reached = log_.matrix("terminated", n, cfg.episodes) == 1
+        return steps, reached, m
+
+    def write_partial(self, engine, x, cfg, out) -> dict:
+        from srs_torchrl.metrics import time_to_threshold
+
+        engine.episode_log.write_csv(out / "episodes.csv.partial")
+        steps, reached, m = self._measures(engine, cfg)
+        ttt = time_to_threshold(steps, list(m.thresholds), m.smoothing, reached)
+        return {"episodes_finished_per_run": (~torch.isnan(steps)).sum(1).tolist(),
+                "time_to_threshold_reached_so_far": {f"{t:g}": int((~torch.isnan(ttt[:, j])).sum())
+                                                     for j, t in enumerate(m.thresholds)}}
+
+    def finish(self, engine, x, cfg, out, logger) -> dict:
+        from srs_torchrl.metrics import summarize_runs
+
+        engine.episode_log.write_csv(out / "episodes.csv")
+        steps, reached, m = self._measures(engine, cfg)
+        summary = summarize_runs(steps, x.series_labels, list(m.thresholds), m.smoothing, m.asymptotic_window,
+                                 reached)
+        summary.update(engine=type(engine).__name__, env_steps=engine.stats.env_steps)
+        if logger is not None:
+            curve = steps.mean(0)
+            sem = steps.std(0) / max(steps.shape[0], 1) ** 0.5 if steps.shape[0] > 1 else torch.zeros_like(curve)
+            for e in range(steps.shape[1]):
+                logger.log_scalar("curves/episode_steps_mean", curve[e].item(), step=e + 1)
+                logger.log_scalar("curves/episode_steps_sem", sem[e].item(), step=e + 1)
+        return summary
+
+    def describe(self, summary, cfg, meta) -> str:
+        return (f"{cfg.env.name}/{cfg.shaping.name}: {meta['n_envs']} envs x {cfg.episodes} episodes, "
+                f"{summary['env_steps']} steps in {summary['wall_s']:.1f} s ({summary['steps_per_second']:.0f} "
+                f"steps/s, {summary['engine']}); time to threshold {threshold_text(summary)}; asymptotic "
+                f"{summary['asymptotic_steps']['mean']:.2f} steps")
+
+    asymptotic_key = "asymptotic_steps"
+
+    def close(self, x):
+        pass
+
+
+class _EpochJob:
+    """Pick-and-place: an epoch budget of DDPG, epochs.csv, measures over the test success rate."""
+
+    name = "epochs"
+    asymptotic_key = "asymptotic_success_rate"
+
+    def __init__(self, cfg):
+        if cfg.episodes is not None:
+            raise ValueError(f"env={cfg.env.name!r} counts epochs, not episodes: give epochs=N "
+                             f"(got episodes={cfg.episodes})")
+        if cfg.epochs is None or cfg.epochs < 1:
+            raise ValueError(f"epochs={cfg.epochs}: expected an integer >= 1")
+
+    def engine(self, cfg, x, logger):
+        from srs_torchrl.training.offpolicy import OffPolicyTrainer
+
+        ag = cfg.agent
+        return OffPolicyTrainer(x, cfg.epochs, ag.cycles, ag.rollouts_per_cycle, ag.batches, ag.test_rollouts,
+                                logger, cfg.progress)
+
+    def metadata(self, x) -> dict:
+        return {"n_envs": x.env.batch_size.numel(), "runs": x.runs, "workers": x.workers}
+
+    def write_inputs(self, x, cfg, out):
+        if x.subgoals is not None:
+            (out / "subgoals.json").write_text(json.dumps(x.subgoals, indent=1))
+
+    def write_partial(self, engine, x, cfg, out) -> dict:
+        engine.epoch_log.write_csv(out / "epochs.csv.partial")
+        return {"epochs_finished": max((r["epoch"] for r in engine.epoch_log.rows), default=0)}
+
+    def finish(self, engine, x, cfg, out, logger) -> dict:
+        from srs_torchrl.metrics import summarize_success
+
+        engine.epoch_log.write_csv(out / "epochs.csv")
+        for chunk in (out / "ckpt").glob("buffer_*.pt"):  # replay memory (GBs at paper scale): a finished job
+            chunk.unlink()                                  # cannot be resumed, so it is not needed any more
+        ag = cfg.agent
+        measured = "test_success_rate" if ag.test_rollouts > 0 else "success_rate"
+        rates = engine.epoch_log.matrix(measured, x.runs, cfg.epochs)
+        m = cfg.env.metrics
+        summary = summarize_success(rates, x.series_labels, list(m.thresholds), m.asymptotic_window)
+        st = engine.stats
+        summary.update(
+            measured=measured, env_steps=st.env_steps, train_env_steps_per_run=st.train_env_steps // x.runs,
+            gradient_steps=st.gradient_steps, time_s={"rollouts": st.rollout_s, "learning": st.learn_s,
+                                                      "tests": st.test_s},
+            subgoals_per_episode=engine.epoch_log.matrix("subgoals", x.runs, cfg.epochs).mean(0).tolist(),
+            success_rate_curve=rates.mean(0).tolist(),
+        )
+        if logger is not None:
+            for e in range(rates.shape[1]):
+                logger.log_scalar(f"curves/{measured}_mean", rates[:, e].mean().item(), step=e + 1)
+        return summary
+
+    def describe(self, summary, cfg, meta) -> str:
+        return (f"{cfg.env.name}/{cfg.shaping.name}: {meta['runs']} runs x {meta['workers']} workers x {cfg.epochs} "
+                f"epochs, {summary['env_steps']} env steps in {summary['wall_s']:.1f} s "
+                f"({summary['steps_per_second']:.0f} steps/s); epochs to a {summary['measured']} of "
+                f"{threshold_text(summary)}; asymptotic {summary['asymptotic_success_rate']['mean']:.2f} "
+                f"({summary['asymptotic_window']})")
+
+    def close(self, x):
+        x.env.close()
+
+
+def run_job(cfg: DictConfig) -> dict:
+    """Trains one job and writes its outputs into its job directory; returns the summary."""
+    check_config(cfg)
+    job = _EpochJob(cfg) if cfg.agent.name == "ddpg" else _EpisodeJob(cfg)
+    out = job_directory(cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)  # the policy's sampling (pickplace: initialisation, noise); envs have their own
+    x = build_experiment(cfg)  # bad subgoals, maps, ... fail here, before any output
+    checkpointer = Checkpointer(out, cfg.checkpoint_interval_s)
+    try:
+        resume_state = checkpointer.load() if cfg.resume is not None else None
+        if resume_state is None:
+            (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+            job.write_inputs(x, cfg, out)
+        meta = {"seed": cfg.seed, "git_commit": git_commit(), **job.metadata(x), "torch": torch.__version__}
+        logger = make_logger(cfg, out)
+        engine = job.engine(cfg, x, logger)
+        try:
+            engine.run(checkpointer, resume_state)
+        except Interrupted:
+            partial = {"partial": True, **job.write_partial(engine, x, cfg, out), "env_steps": engine.stats.env_steps,
+                       "resume": f"python -m srs_torchrl.train <the same overrides> resume={out}"}
+            (out / "summary_partial.json").write_text(json.dumps(partial, indent=1))
+            raise
+    finally:
+        job.close(x)
+    summary = job.finish(engine, x, cfg, out, logger)
+    (out / f"{job.name}.csv.partial").unlink(missing_ok=True)
+    (out / "summary_partial.json").unlink(missing_ok=True)
+    wall = engine.stats.wall_s
+    summary.update(method=cfg.shaping.name, env=cfg.env.name, wall_s=wall,
+                   steps_per_second=summary["env_steps"] / max(wall, 1e-9), **meta)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    if logger is not None:
+        log_hparams(logger, cfg, summary, job.asymptotic_key)
+    log.info("%s; outputs in %s", job.describe(summary, cfg, meta), out)
+    return summary

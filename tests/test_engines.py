@@ -1,0 +1,110 @@
+"""The two on-policy engines: byte-identical episodes on CPU, the fused engine's refusals, and
+the structure that keeps a long job's memory flat."""
+from __future__ import annotations
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from srs_torchrl.config import register_configs
+from srs_torchrl.config_dir import CONF_DIR
+from srs_torchrl.training.builders import build_experiment
+from srs_torchrl.training.engines import CollectorEngine, FusedSARSAEngine, collector_carrier
+from srs_torchrl.training.runner import make_engine, run_job
+
+register_configs()
+
+
+def config(tmp_path, *overrides):
+    with initialize_config_dir(CONF_DIR, version_base="1.3"):
+        return compose("config", overrides=[f"output_dir={tmp_path}", "progress=false", "logger=none", *overrides])
+
+
+def episodes_csv(tmp_path, name, *overrides) -> bytes:
+    cfg = config(tmp_path / name, *overrides)
+    run_job(cfg)
+    return (tmp_path / name / "episodes.csv").read_bytes()
+
+
+# A goal near the start and subgoals on the way, so that episodes end both ways (goal and time
+# limit), subgoals are hit, and runs finish their budgets at different steps (the fused engine
+# drops finished runs from its batch).
+NEAR = ["env.goal=40", "env.max_steps=150", "runs=3", "episodes=12"]
+
+
+@pytest.mark.parametrize("method", ["hsrs", "nrs", "rsrs", "none"])
+def test_fused_and_collector_write_byte_identical_episodes(tmp_path, method):
+    overrides = [*NEAR, f"shaping={method}"]
+    fused = episodes_csv(tmp_path, "fused", *overrides, "engine=fused")
+    collector = episodes_csv(tmp_path, "collector", *overrides, "engine=collector")
+    assert fused == collector
+    rows = [r.split(",") for r in fused.decode().splitlines()[1:]]
+    assert {r[4] for r in rows} == {"0", "1"}  # terminated and truncated episodes
+    steps = {}
+    for r in rows:
+        steps[r[0]] = steps.get(r[0], 0) + int(r[3])
+    assert len(set(steps.values())) > 1  # runs needed different numbers of steps for their budget
+    if method != "none":
+        assert any(r[7] != "0" for r in rows)
+
+
+def test_identical_with_slip_off_and_the_expected_target(tmp_path):
+    overrides = [*NEAR, "env.slip=0", "agent.target=expected", "agent.lr=0.25", "shaping.eta=0.1"]
+    assert episodes_csv(tmp_path, "f", *overrides, "engine=fused") == episodes_csv(tmp_path, "c", *overrides,
+                                                                                   "engine=collector")
+
+
+def test_auto_picks_fused_for_fourrooms_and_collector_where_fused_cannot(tmp_path):
+    x = build_experiment(config(tmp_path, "runs=1", "episodes=2"))
+    assert isinstance(make_engine(config(tmp_path, "runs=1", "episodes=2"), x), FusedSARSAEngine)
+    cfg = config(tmp_path, "runs=1", "episodes=2", "agent.target=fresh")
+    assert isinstance(make_engine(cfg, build_experiment(cfg)), CollectorEngine)
+
+
+def test_engine_fused_refuses_what_it_does_not_implement(tmp_path):
+    cfg = config(tmp_path, "runs=1", "episodes=2", "agent.target=fresh", "engine=fused")
+    with pytest.raises(ValueError, match="engine=fused cannot run this job: agent.target='fresh'.*engine=collector"):
+        run_job(cfg)
+    assert not (tmp_path / "config.yaml").exists() or not (tmp_path / "episodes.csv").exists()
+
+
+def test_the_collector_carrier_accessor_still_finds_the_private_state(tmp_path):
+    """Fails loudly when a TorchRL upgrade moves the Collector's carried tensordict."""
+    cfg = config(tmp_path, "runs=1", "episodes=1")
+    x = build_experiment(cfg)
+    from torchrl.collectors import Collector
+
+    c = Collector(x.env, x.policy, frames_per_batch=10, total_frames=-1)
+    carrier = collector_carrier(c)
+    assert "observation" in carrier.keys() and carrier.batch_size == x.env.batch_size
+    c.shutdown()
+
+
+@pytest.mark.parametrize("engine", ["fused", "collector"])
+def test_the_episode_log_is_preallocated_and_nothing_grows_per_step(tmp_path, engine):
+    """Memory is flat by construction: the log's tensors are allocated once ([runs, episodes]) and
+    written in place, and the engine holds no list that grows with the steps."""
+    cfg = config(tmp_path, *NEAR, f"engine={engine}", "logger=tensorboard")
+    x = build_experiment(cfg)
+    from srs_torchrl.training.runner import make_logger
+
+    e = make_engine(cfg, x, make_logger(cfg, tmp_path))
+    before = {k: v.data_ptr() for k, v in e.episode_log.data.items()}
+    assert all(v.shape == (30, 12) for v in e.episode_log.data.values())
+    sizes = []
+
+    def growing(obj):
+        return {k: len(v) for k, v in vars(obj).items() if isinstance(v, (list, dict))}
+
+    iterate = e._iterate
+
+    def spy():
+        done = iterate()
+        sizes.append(growing(e))
+        return done
+
+    e._iterate = spy
+    e.run()
+    assert {k: v.data_ptr() for k, v in e.episode_log.data.items()} == before
+    assert e.episode_log.num_rows == 30 * 12 and len(sizes) > 100
+    assert sizes[10] == sizes[-1]  # no container attribute grows with the steps
