@@ -64,17 +64,22 @@ def fetch_task_seed(seed: int, run: int) -> int:
 class SingleGoalFetch(gym.Wrapper):
     """A gymnasium wrapper that makes a Fetch task single-goal.
 
-    At construction the goal and (if the task has an object) the object's start ``(x, y)`` are
-    drawn once from ``task_seed`` with the env's own samplers (``_sample_goal`` and the
-    object placement of ``_reset_sim``: uniform within ``target_range``/``obj_range`` of the
-    gripper, the object at least 0.1 from it, the goal in the air with probability 1/2 for
-    pick-and-place). Every ``reset`` then puts the object and the goal there, so every episode
-    of the run starts from the same state. The observation is the env's ``observation`` entry
+    The task (the goal and, if the task has an object, the object's start ``(x, y)``) is what
+    the env's own ``reset(seed=task_seed)`` draws: uniform within ``target_range``/``obj_range``
+    of the gripper, the object at least 0.1 from it, the goal in the air with probability 1/2
+    for pick-and-place. Every ``reset`` is first the env's plain reset (which seeds and advances
+    the env's own generator as usual); with ``fix_object`` a second reset, seeded with
+    ``task_seed``, then puts the object back at the task's start (the env's own generator is
+    restored afterwards), and with ``fix_goal`` the goal is set to :attr:`goal`. So every episode
+    of the run starts from the same state, and only public APIs are used: gymnasium's
+    ``reset(seed=...)`` and ``np_random``, the robotics env's ``goal`` and ``compute_reward``,
+    MuJoCo's named access to ``data``. The observation is the env's ``observation`` entry
     alone (25 dims for pick-and-place, 10 for reach; the goal is constant, so it is not
     observed), as float32. The reward is ``-1`` per step and ``0`` on a step that ends with the
     object (reach: the gripper) within ``distance_threshold`` (0.05) of the goal; the env never
     terminates; the time limit (``max_episode_steps``, 50) truncates. ``info["is_success"]``
-    is kept as a bool array of shape ``(1,)`` (also at reset).
+    is kept as a bool array of shape ``(1,)`` (also at reset). :attr:`goal` may be changed
+    (the next reset uses it); :attr:`object_xy` only reports the task's object start.
 
     Args:
         env: a gymnasium-robotics Fetch env (e.g. ``gymnasium.make("FetchPickAndPlace-v4")``).
@@ -93,45 +98,45 @@ class SingleGoalFetch(gym.Wrapper):
     def __init__(self, env, task_seed: int, fix_goal: bool = True, fix_object: bool = True):
         super().__init__(env)
         u = env.unwrapped
-        for attr in ("_sample_goal", "_reset_sim", "_get_obs", "_is_success", "has_object", "goal"):
+        for attr in ("goal", "has_object", "compute_reward", "reward_type", "distance_threshold", "data"):
             if not hasattr(u, attr):
                 raise ValueError(f"{type(u).__name__} is not a gymnasium-robotics Fetch env (no {attr!r})")
         self.task_seed = int(task_seed)
         self.fix_goal, self.fix_object = bool(fix_goal), bool(fix_object) and bool(u.has_object)
         shape = env.observation_space["observation"].shape
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
-        self.goal, self.object_xy = self._draw_task(u)
+        # The task is the first reset's draw; this also seeds the env's own generator with task_seed.
+        self.env.reset(seed=self.task_seed)
+        self.goal = np.array(u.goal, dtype=np.float64)
+        self.object_xy = u.data.joint("object0:joint").qpos[:2].copy() if u.has_object else None
 
-    def _draw_task(self, u):
-        """The run's goal and object (x, y), drawn by the env's own code from ``task_seed``."""
-        self.env.reset(seed=self.task_seed)  # initialises the simulation
-        saved = u._np_random
-        u._np_random = np.random.default_rng(self.task_seed)
+    def _task_reset(self, options):
+        """The env's own reset seeded with ``task_seed`` (the task's object start and goal), its
+        own generator left as it was: a seeded reset draws the same task every time."""
+        u = self.env.unwrapped
+        own = u.np_random
         try:
-            u._reset_sim()  # places the object as a normal reset does
-            object_xy = self._object_qpos(u)[:2].copy() if u.has_object else None
-            goal = np.array(u._sample_goal(), dtype=np.float64)
+            obs, _ = self.env.reset(seed=self.task_seed, options=options)
         finally:
-            u._np_random = saved
-        return goal, object_xy
+            u.np_random = own  # public setter (it forgets the seed's number, not the generator's state)
+        return obs
 
-    @staticmethod
-    def _object_qpos(u):
-        return u._utils.get_joint_qpos(u.model, u.data, "object0:joint")
+    def _succeeded(self, achieved_goal) -> bool:
+        """The env's success rule through its public reward: sparse ``0`` / dense ``-distance``."""
+        u = self.env.unwrapped
+        reward = float(u.compute_reward(achieved_goal, u.goal, {}))
+        return reward == 0.0 if u.reward_type == "sparse" else -reward < u.distance_threshold
 
     def reset(self, *, seed=None, options=None):
         obs, _ = self.env.reset(seed=seed, options=options)
         u = self.env.unwrapped
-        if self.fix_object:  # as the env's _reset_sim: only (x, y) of the object's free joint
-            qpos = self._object_qpos(u).copy()
-            qpos[:2] = self.object_xy
-            u._utils.set_joint_qpos(u.model, u.data, "object0:joint", qpos)
-            u._mujoco.mj_forward(u.model, u.data)
-        if self.fix_goal:
+        if self.fix_object:
+            goal = u.goal.copy()  # the plain reset's random goal, kept unless the goal is fixed too
+            obs = self._task_reset(options)
+            u.goal = goal
+        if self.fix_goal:  # the goal is not part of the observation entry: obs stays valid
             u.goal = self.goal.copy()
-        if self.fix_object or self.fix_goal:
-            obs = u._get_obs()
-        success = bool(u._is_success(obs["achieved_goal"], u.goal))
+        success = self._succeeded(obs["achieved_goal"])
         return self._obs(obs), {"is_success": np.array([success])}
 
     def step(self, action):

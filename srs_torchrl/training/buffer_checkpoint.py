@@ -9,6 +9,12 @@ the writer's state) that goes into the trainer's checkpoint. A chunk whose slots
 overwritten since is dropped from the manifest and its file deleted once the checkpoint that
 no longer needs it is in place; files of a job killed between a chunk and its checkpoint are
 not in the manifest and are deleted on load.
+
+Only the buffer's public API is used: ``write_count``, the ``writer``'s own
+``state_dict``/``load_state_dict``, and ``storage[index]``/``storage.set``, which also grows the
+storage's length, so a refilled buffer has ``len(buffer) == min(write_count, max_size)`` without
+touching its internals (checked on load: a torchrl that stops doing so fails there, loudly).
+The buffer's own ``state_dict``/``dumps`` would rewrite the whole storage every time.
 """
 from __future__ import annotations
 
@@ -54,7 +60,7 @@ class BufferCheckpoint:
         return int(self.buffer.storage.max_size)
 
     def _write_count(self) -> int:
-        return int(self.buffer._writer.state_dict()["_write_count"])
+        return int(self.buffer.write_count)
 
     def save(self) -> dict:
         """Writes the transitions added since the last save; returns the manifest to keep."""
@@ -74,7 +80,7 @@ class BufferCheckpoint:
         live = [c for c in self.chunks if c["start"] + c["n"] + size > count]  # a slot not yet overwritten
         self._obsolete += [c for c in self.chunks if c not in live]
         self.chunks = live
-        return {"chunks": [dict(c) for c in live], "writer": self.buffer._writer.state_dict(), "write_count": count,
+        return {"chunks": [dict(c) for c in live], "writer": self.buffer.writer.state_dict(), "write_count": count,
                 "max_size": size}
 
     def prune(self) -> None:
@@ -96,8 +102,12 @@ class BufferCheckpoint:
                 raise ValueError(f"checkpoint incomplete: replay chunk {path} is missing")
             index = torch.arange(c["start"], c["start"] + c["n"]) % size
             self.buffer.storage.set(index, torch.load(path, weights_only=False))
-        self.buffer._writer.load_state_dict(manifest["writer"])
-        self.buffer.storage._len = min(int(manifest["write_count"]), size)
+        self.buffer.writer.load_state_dict(manifest["writer"])
+        count = int(manifest["write_count"])
+        if len(self.buffer) != min(count, size) or self.buffer.write_count != count:
+            raise RuntimeError(f"replay buffer refilled to {len(self.buffer)} transitions and write count "
+                               f"{self.buffer.write_count}, expected {min(count, size)} and {count}: torchrl's "
+                               f"storage or writer no longer behaves as this module assumes")
         self.chunks = [dict(c) for c in manifest["chunks"]]
         self.saved = int(manifest["write_count"])
         keep = {c["file"] for c in self.chunks}
