@@ -54,6 +54,7 @@ class PinballEnvConfig:
     map: str = "simple"  # a standard map (simple | hard | medium | box | empty) or a path to a .cfg file
     noise: float = 0.1  # probability that a uniformly random action is executed instead
     reward_mode: str = "paper"  # paper (-1 / -5 per step, +10000 at the target) | goal_only (authors')
+    backend: str = "auto"  # physics: auto (numba on CPU, torch on CUDA) | numba | torch
     max_steps: int = 10000  # time limit per episode (a truncation)
     episodes: int = 250  # the paper's episode budget of this domain (the root `episodes` defaults to it)
     eta: float = 100.0  # HSRS/RSRS eta (the paper's grid search)

@@ -40,8 +40,9 @@ def _step(env: PinballEnv, states: torch.Tensor, actions) -> TensorDict:
     return env.step(td)["next"]
 
 
-# (a) one step from every recorded state, all sequences batched -----------------------------
-def test_one_step_matches_reference(reference):
+# (a) one step from every recorded state, all sequences batched (both physics backends) ----
+@pytest.mark.parametrize("backend", ["torch", "numba"])
+def test_one_step_matches_reference(reference, backend):
     prev, actions, nxt, rewards, dones = [], [], [], [], []
     for seq in reference:
         prev += [seq["initial_state"]] + seq["states"][:-1]
@@ -49,7 +50,8 @@ def test_one_step_matches_reference(reference):
         nxt += seq["states"]
         rewards += seq["rewards"]
         dones += seq["dones"]
-    env = PinballEnv(batch_size=[len(prev)], map="simple", noise=0.0)
+    env = PinballEnv(batch_size=[len(prev)], map="simple", noise=0.0, backend=backend)
+    assert env.backend == backend
     out = _step(env, torch.tensor(prev, dtype=F64), actions)
     err = (out["observation"] - torch.tensor(nxt, dtype=F64)).abs()
     assert err.max().item() <= ATOL, f"max one-step error {err.max().item():.3g}"
@@ -60,9 +62,10 @@ def test_one_step_matches_reference(reference):
 
 
 # (b) open loop ---------------------------------------------------------------------------
-def test_open_loop_matches_reference(reference):
+@pytest.mark.parametrize("backend", ["torch", "numba"])
+def test_open_loop_matches_reference(reference, backend):
     n, horizon = len(reference), max(len(s["actions"]) for s in reference)
-    env = PinballEnv(batch_size=[n], map="simple", noise=0.0)
+    env = PinballEnv(batch_size=[n], map="simple", noise=0.0, backend=backend)
     td = env.set_state(torch.tensor([s["initial_state"] for s in reference], dtype=F64))
     worst, within = [0.0] * n, [0] * n
     for t in range(horizon):
@@ -82,6 +85,36 @@ def test_open_loop_matches_reference(reference):
     )
     for seq, w, c in zip(reference, worst, within):
         assert c == len(seq["actions"]), f"{seq['id']}: left the 1e-9 band (max error {w:.3g})"
+
+
+# (b') the compiled kernel against its torch version on every standard map -------------------
+@pytest.mark.parametrize("map_name", STANDARD_MAPS)
+def test_numba_kernel_matches_the_torch_physics_on_every_map(map_name):
+    """50 steps from 2000 random free states with random actions (collisions, corners, several
+    obstacles, target hits): the two backends stay within 1e-13 and agree on every target hit."""
+    g = torch.Generator().manual_seed(7)
+    pmap = PinballMap.standard(map_name)
+    torch_env = PinballEnv(batch_size=[1], map=pmap, backend="torch")
+    numba_env = PinballEnv(batch_size=[1], map=pmap, backend="numba")
+    xy = torch.rand(8000, 2, generator=g, dtype=F64)
+    xy = xy[pmap.is_free(xy, margin=pmap.ball_radius)][:2000]
+    state = torch.cat([xy, torch.rand(xy.shape[0], 2, generator=g, dtype=F64) * 4 - 2], -1)
+    hits = 0
+    for _ in range(50):
+        action = torch.randint(0, 5, (state.shape[0],), generator=g)
+        want, want_reached = torch_env.physics_step(state, action)
+        got, got_reached = numba_env.physics(state, action)
+        assert (got - want).abs().max().item() <= 1e-13
+        assert torch.equal(got_reached, want_reached)
+        hits += int(want_reached.sum())
+        state = want
+    assert map_name not in ("simple", "empty") or hits > 0
+
+
+def test_backend_choice_and_refusals():
+    assert PinballEnv(batch_size=[1]).backend == "numba"  # auto on CPU
+    with pytest.raises(ValueError, match="backend='gpu'"):
+        PinballEnv(batch_size=[1], backend="gpu")
 
 
 # (c) free flight: drag law and moves ------------------------------------------------------

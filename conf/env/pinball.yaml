@@ -9,6 +9,7 @@ name: pinball
 map: simple             # simple (the paper's) | hard | medium | box | empty | a .cfg path in the usual format
 noise: 0.1              # probability of executing a uniformly random action instead
 reward_mode: paper      # paper: -1 no force, -5 force, +10000 at the target | goal_only: the authors' (only +10000)
+backend: auto           # physics: auto (numba on CPU, torch on CUDA) | numba | torch (the same rules, to 1e-14)
 max_steps: 10000        # episode cap (a truncation: learners bootstrap through it)
 episodes: 250           # the paper's budget; the root `episodes` defaults to it (episodes=20 overrides)
 eta: 100.0              # HSRS/RSRS eta (paper: grid 10, 100, 1000, 10000 -> 100)

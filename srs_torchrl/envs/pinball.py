@@ -16,12 +16,15 @@ from torchrl.envs import EnvBase
 
 from srs_torchrl.envs.pinball_map import STANDARD_MAPS, PinballMap
 
-__all__ = ["ACTION_EFFECTS", "PinballEnv", "REWARD_MODES"]
+__all__ = ["ACTION_EFFECTS", "PinballEnv", "REWARD_MODES", "BACKENDS"]
 
 #: Force of actions 0-4: +x, -y, -x, +y, none (the original's numbering).
 ACTION_EFFECTS = ((1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (0.0, 1.0), (0.0, 0.0))
 ACC_NONE = 4
 REWARD_MODES = ("paper", "goal_only")
+#: Physics backends: ``numba`` (a compiled per-ball loop, CPU), ``torch`` (batched tensor ops, any
+#: device), ``auto`` (numba on CPU when installed, else torch).
+BACKENDS = ("auto", "numba", "torch")
 
 N_SUBSTEPS = 20
 DRAG = 0.995
@@ -37,6 +40,22 @@ def _angle(ax: torch.Tensor, ay: torch.Tensor, bx: torch.Tensor, by: torch.Tenso
     """The original's angle helper: ``atan2(a.x, a.y) - atan2(b.x, b.y)``, + 2 pi if negative."""
     diff = torch.atan2(ax, ay) - torch.atan2(bx, by)
     return torch.where(diff < 0, diff + TWO_PI, diff)
+
+
+def executed_action(action: torch.Tensor, noise: float, u: torch.Tensor | None, random: torch.Tensor | None):
+    """The action noise as a pure function: ``random`` where ``u < noise``, else ``action``."""
+    if noise == 0.0:
+        return action
+    return torch.where(u < noise, random, action)
+
+
+def pinball_reward(executed: torch.Tensor, reached: torch.Tensor, reward_mode: str) -> torch.Tensor:
+    """-1 without force, -5 with one (``paper``; 0 under ``goal_only``), +10000 at the target; float32."""
+    if reward_mode == "paper":
+        penalty = torch.where(executed == ACC_NONE, STEP_PENALTY, THRUST_PENALTY)
+    else:
+        penalty = torch.zeros(executed.shape, dtype=torch.float64, device=executed.device)
+    return torch.where(reached, END_EPISODE, penalty).to(torch.float32)
 
 
 def _as_map(map) -> PinballMap:
@@ -71,6 +90,8 @@ class PinballEnv(EnvBase):
         noise: probability that a uniformly random action is executed instead.
         reward_mode: ``"paper"`` or ``"goal_only"``.
         device: torch device.
+        backend: the physics implementation, one of :data:`BACKENDS` (the same rules; they agree
+            to 1e-14, ``tests/test_pinball_env.py``).
         seed: optional seed of the env's own generator.
 
     Examples:
@@ -97,8 +118,11 @@ class PinballEnv(EnvBase):
         reward_mode: str = "paper",
         device=None,
         seed: int | None = None,
+        backend: str = "auto",
     ):
         super().__init__(device=device, batch_size=torch.Size(batch_size))
+        if backend not in BACKENDS:
+            raise ValueError(f"backend={backend!r}: expected one of {BACKENDS}")
         if not 0.0 <= noise <= 1.0:
             raise ValueError(f"noise={noise} must be a probability in [0, 1]")
         if reward_mode not in REWARD_MODES:
@@ -146,7 +170,20 @@ class PinballEnv(EnvBase):
         self.state[..., :2] = self.starts[0]
         self.rng = torch.Generator(device=self.device)
         self.rng.manual_seed(0 if seed is None else int(seed))
+        from srs_torchrl.envs.pinball_numba import PinballKernel, numba_available
+
+        cpu = self.device is None or torch.device(self.device).type == "cpu"
+        if backend == "numba" and not (cpu and numba_available()):
+            raise ValueError("backend='numba' needs numba and a CPU env; use backend='torch'")
+        self.backend = "numba" if backend == "numba" or (backend == "auto" and cpu and numba_available()) else "torch"
+        self.kernel = PinballKernel(self.map, ACTION_EFFECTS) if self.backend == "numba" else None
         self._make_specs()
+
+    def physics(self, state: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One env step of the physics for a flat batch with this env's backend (numba or torch)."""
+        if self.kernel is not None:
+            return self.kernel(state, action)
+        return self.physics_step(state, action)
 
     def _make_specs(self) -> None:
         bs = self.batch_size
@@ -212,13 +249,17 @@ class PinballEnv(EnvBase):
         return self._observation()
 
     # -- dynamics -----------------------------------------------------------------------
-    def _executed_action(self, action: torch.Tensor) -> torch.Tensor:
-        """The intended action, or with probability ``noise`` a uniformly random one."""
+    def noise_draws(self) -> tuple[torch.Tensor, torch.Tensor] | tuple[None, None]:
+        """The random numbers of the next step of every env (none without noise), in the env's order."""
         if self.noise == 0.0:
-            return action
+            return None, None
         u = torch.rand(self.batch_size, generator=self.rng, device=self.device)
         random = torch.randint(0, self.n_actions, self.batch_size, generator=self.rng, device=self.device)
-        return torch.where(u < self.noise, random, action)
+        return u, random
+
+    def _executed_action(self, action: torch.Tensor) -> torch.Tensor:
+        """The intended action, or with probability ``noise`` a uniformly random one."""
+        return executed_action(action, self.noise, *self.noise_draws())
 
     def physics_step(self, state: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One env step of the original physics for a flat batch (no noise, no env state).
@@ -318,14 +359,10 @@ class PinballEnv(EnvBase):
         action = tensordict.get("action").reshape(self.batch_size).long()
         executed = self._executed_action(action)
         flat_state = self.state.reshape(-1, 4)
-        next_state, reached = self.physics_step(flat_state, executed.reshape(-1))
+        next_state, reached = self.physics(flat_state, executed.reshape(-1))
         self.state = next_state.reshape(*self.batch_size, 4)
         reached = reached.reshape(*self.batch_size, 1)
-        if self.reward_mode == "paper":
-            penalty = torch.where(executed == ACC_NONE, STEP_PENALTY, THRUST_PENALTY).unsqueeze(-1)
-        else:
-            penalty = torch.zeros((*self.batch_size, 1), dtype=torch.float64, device=self.device)
-        reward = torch.where(reached, END_EPISODE, penalty).to(torch.float32)
+        reward = pinball_reward(executed.reshape(*self.batch_size, 1), reached, self.reward_mode)
         return TensorDict(
             {
                 "observation": self.state.clone(),

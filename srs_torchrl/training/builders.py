@@ -52,7 +52,7 @@ def build_base_env(env_cfg: DictConfig, batch_size: int, device: str, seed: int)
         return env
     if env_cfg.name == "pinball":
         env = PinballEnv(batch_size=[batch_size], map=pinball_map(env_cfg.map), noise=env_cfg.noise,
-                         reward_mode=env_cfg.reward_mode, device=device)
+                         reward_mode=env_cfg.reward_mode, device=device, backend=env_cfg.backend)
         env.set_seed(seed)
         return env
     raise ValueError(f"env.name={env_cfg.name!r}: no such domain (available: fourrooms, pinball; "

@@ -12,8 +12,8 @@ EPISODE_COLUMNS = ("run", "series", "episode", "steps", "terminated", "env_retur
 
 #: The stored columns and their dtypes. Returns are kept in float64: the sums arrive as float32
 #: (exactly representable) or float64, and episodes.csv prints them with 6 significant digits.
-_STORED = (("steps", torch.long), ("terminated", torch.long), ("env_return", torch.float64),
-           ("shaped_return", torch.float64), ("subgoals", torch.long))
+_STORED = (("steps", torch.int32), ("terminated", torch.int8), ("env_return", torch.float64),
+           ("shaped_return", torch.float64), ("subgoals", torch.int32))  # 25 bytes per episode
 
 
 class EpisodeLog:
@@ -78,7 +78,8 @@ class EpisodeLog:
         run = torch.arange(self.runs).unsqueeze(1).expand(-1, self.episodes)[mask]
         episode = torch.arange(1, self.episodes + 1).unsqueeze(0).expand(self.runs, -1)[mask]
         out = {"run": run, "series": self.series_labels[run], "episode": episode}
-        out.update({name: self.data[name][mask] for name, _ in _STORED})
+        out.update({name: self.data[name][mask] for name in ("env_return", "shaped_return")})
+        out.update({name: self.data[name][mask].long() for name in ("steps", "terminated", "subgoals")})
         return out
 
     def matrix(self, column: str, runs: int, episodes: int) -> torch.Tensor:

@@ -176,7 +176,7 @@ class OnPolicyEngine:
 
     def _observe_td(self, td_abs: torch.Tensor) -> None:
         """Adds learned transitions' absolute TD errors to the logged mean (when logging)."""
-        if self.logger is not None:
+        if self.logger is not None:  # (a host read per step: only when the scalars are logged)
             self.stats.td_error_sum += float(td_abs.sum())
             self.stats.td_error_count += int(td_abs.numel())
 

@@ -85,7 +85,7 @@ class FusedSARSAEngine(OnPolicyEngine):
         self.temperature = next(m for m in x.policy.modules() if isinstance(m, BoltzmannLogits)).temperature
         self.lr = float(x.optimizer.param_groups[0]["lr"])
         self.gamma = float(x.loss.gamma)
-        self.kernel = torch.compile(self._kernel, dynamic=True) if compile else self._kernel
+        self.kernel = torch.compile(self._kernel, dynamic=True, fullgraph=True) if compile else self._kernel
 
     # -- state ---------------------------------------------------------------------------------
     def _policy(self, s: torch.Tensor) -> torch.Tensor:
@@ -101,8 +101,9 @@ class FusedSARSAEngine(OnPolicyEngine):
         self.node = torch.zeros(n, dtype=torch.long)
         self.count = torch.zeros(n, dtype=torch.long)
         self.phi = torch.zeros(n, dtype=torch.float32)
+        self.centres = self.valid = self.successors = None
         if self.shaping is not None:  # Phi of a fresh history (0 for the counter and naive potentials)
-            self.phi0 = self.shaping.potential(self.node, self.count, torch.zeros(n, dtype=torch.bool)).float()
+            self.phi0 = self.shaping.potential(self.count, self.node, torch.zeros(n, dtype=torch.bool)).float()
             self.phi = self.phi0.clone()
             self._rows()
         self.steps = torch.zeros(n, dtype=torch.long)
@@ -132,9 +133,16 @@ class FusedSARSAEngine(OnPolicyEngine):
             self._rows()
 
     # -- one step --------------------------------------------------------------------------------
-    def _kernel(self, table, s, a, node, count, phi, steps, ep_ret, ep_env_ret, u_slip, shift, u_next, u_fresh):
-        """One env step, its shaping, the next actions and the SARSA TD error of every run in the batch."""
+    def _kernel(self, table, idx, centres, valid, successors, s, a, node, count, phi, steps, ep_ret, ep_env_ret,
+                u_slip, shift, u_next, u_fresh):
+        """One env step, its shaping, the next actions and the SARSA TD error of every run in the batch.
+
+        Everything that changes during a job is an argument (what changes when runs leave the
+        batch, too), so that ``torch.compile`` traces it once."""
         base = self.base
+        if u_slip is not None:
+            u_slip, shift = u_slip[idx], shift[idx]
+        u_next, u_fresh = u_next[idx], u_fresh[idx]
         s2 = fourrooms_move(base.table, s, a, base.slip, u_slip, shift)
         terminated = s2 == base.goal
         reward = terminated.to(torch.float32) * base.goal_reward
@@ -144,8 +152,8 @@ class FusedSARSAEngine(OnPolicyEngine):
         truncated = done & ~terminated
         if self.shaping is not None:
             sh = self.shaping
-            hits = self.achiever(s2.reshape(-1, 1), self.centres) & self.valid
-            node, count, on_subgoal = advance_subgoals(hits, node, count, self.successors)
+            hits = self.achiever(s2.reshape(-1, 1), centres) & valid
+            node, count, on_subgoal = advance_subgoals(hits, node, count, successors)
             phi_next = sh.potential(count, node, on_subgoal).to(torch.float32)
             shaped = reward + shaping_term(phi, phi_next, terminated, sh.gamma, sh.terminal_potential).to(reward.dtype)
         else:
@@ -154,35 +162,39 @@ class FusedSARSAEngine(OnPolicyEngine):
         ep_env_ret = ep_env_ret + reward
         # The next state of the stream (a reset one where the episode ended) and its action.
         s_next = torch.where(done, base.start, s2)
-        a_next = gumbel_max(table[self.idx, s_next] / self.temperature, u_next)
+        a_next = gumbel_max(table[idx, s_next] / self.temperature, u_next)
         # a' of the transition: the executed next action, or drawn afresh at s' after a truncation.
-        q_next = table[self.idx, s2]
+        q_next = table[idx, s2]
         fresh = gumbel_max(q_next / self.temperature, u_fresh)
         a_prime = torch.where(truncated, fresh, a_next)
-        q_sa = table[self.idx, s, a]
+        q_sa = table[idx, s, a]
         target = td0_target(shaped, self.x.loss.next_value(q_next, a_prime), terminated, self.gamma)
         td = target - q_sa
-        return s2, s_next, a_next, node, count, phi_next, steps, ep_ret, ep_env_ret, shaped, td, q_sa, terminated, done
+        # One host read per step: did an episode end, is anything non-finite (checked before the update).
+        flags = torch.stack((done.any(), ~(torch.isfinite(shaped) & torch.isfinite(td)).all()))
+        return (s2, s_next, a_next, node, count, phi_next, steps, ep_ret, ep_env_ret, shaped, td, q_sa.add(td, alpha=self.lr),
+                terminated, done, flags)
 
     def _iterate(self) -> bool:
         idx, n = self.idx, self.n_envs
         u_slip, shift = self.base.slip_draws()
-        if u_slip is not None:
-            u_slip, shift = u_slip[idx], shift[idx]
         # The policy's two draws of the Collector engine: a_{t+1} at the next state, then a fresh a'.
-        u_next = torch.rand(n, self.base.n_actions)[idx]
-        u_fresh = torch.rand(n, self.base.n_actions)[idx]
+        u_next = torch.rand(n, self.base.n_actions)
+        u_fresh = torch.rand(n, self.base.n_actions)
         table = self.qtable.table.detach()
-        (s2, s_next, a_next, node, count, phi_next, steps, ep_ret, ep_env_ret, shaped, td, q_sa, terminated,
-         done) = self.kernel(table, self.s, self.a, self.node, self.count, self.phi, self.steps, self.ep_ret,
-                             self.ep_env_ret, u_slip, shift, u_next, u_fresh)
-        step = self.stats.iterations
-        check_finite("reward", shaped, idx, step)
-        check_finite("td_error", td, idx, step)  # before the update
-        table.index_put_((idx, self.s, self.a), q_sa.add(td, alpha=self.lr))  # = one SGD step on SARSALoss
-        self._observe_td(td.abs())
+        (s2, s_next, a_next, node, count, phi_next, steps, ep_ret, ep_env_ret, shaped, td, q_new, terminated,
+         done, flags) = self.kernel(table, idx, self.centres, self.valid, self.successors, self.s, self.a, self.node, self.count, self.phi, self.steps, self.ep_ret,
+                                    self.ep_env_ret, u_slip, shift, u_next, u_fresh)
+        any_done, nonfinite = flags.tolist()
+        if nonfinite:
+            step = self.stats.iterations
+            check_finite("reward", shaped, idx, step)
+            check_finite("td_error", td, idx, step)
+        table.index_put_((idx, self.s, self.a), q_new)  # = one SGD step on SARSALoss: Q(s, a) + lr * td
+        if self.logger is not None:
+            self._observe_td(td.abs())
         self.stats.env_steps += idx.numel()
-        if not bool(done.any()):
+        if not any_done:
             self.s, self.a, self.node, self.count, self.phi = s2, a_next, node, count, phi_next
             self.steps, self.ep_ret, self.ep_env_ret = steps, ep_ret, ep_env_ret
             return False
