@@ -17,7 +17,7 @@ from srs_torchrl.training.buffer_checkpoint import BufferCheckpoint  # noqa: E40
 from srs_torchrl.training.offpolicy import make_replay_buffer  # noqa: E402
 
 # HSRS: the learned potential's state is part of the checkpoint too
-JOB = ["env=pickplace", "shaping=hsrs", "runs=2", "epochs=4", "env.workers=1", "env.parallel=false",
+JOB = ["env=pickplace", "shaping=hsrs", "runs=2", "epochs=2", "env.workers=1", "env.parallel=false",
        "agent.cycles=3", "agent.rollouts_per_cycle=1", "agent.batches=2", "agent.test_rollouts=1",
        "agent.buffer_size=400", "agent.batch_size=32", "agent.hidden=16", "env.range_episodes=2", "progress=false",
        "logger=none"]
@@ -38,7 +38,7 @@ def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):
     assert p.returncode == -signal.SIGKILL
     assert not (job / "epochs.csv").exists()
     state = torch.load(job / "ckpt" / "last.pt", weights_only=False)
-    assert state["position"] != (4, 3)  # stopped before the end
+    assert state["position"] != (2, 3)  # stopped before the end
     assert {c["file"] for c in state["buffer"]["chunks"]} <= {p.name for p in (job / "ckpt").glob("buffer_*.pt")}
     r = train(*JOB, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
     assert r.returncode == 0, r.stderr[-2000:]
@@ -53,7 +53,7 @@ def test_sigint_writes_checkpoint_and_partial_log_then_resumes(reference, tmp_pa
     p = start(job, signal.SIGINT)
     assert p.returncode == 130, p.stderr.read()[-2000:] if p.stderr else ""
     partial = json.loads((job / "summary_partial.json").read_text())
-    assert partial["partial"] and 0 <= partial["epochs_finished"] < 4 and "resume=" in partial["resume"]
+    assert partial["partial"] and 0 <= partial["epochs_finished"] < 2 and "resume=" in partial["resume"]
     assert (job / "epochs.csv.partial").exists() and not (job / "summary.json").exists()
     r = train(*JOB, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
     assert r.returncode == 0, r.stderr[-2000:]

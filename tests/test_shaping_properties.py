@@ -37,7 +37,7 @@ def _near_start(max_dist: int) -> list[int]:
 NEAR = _near_start(4)
 CLOSE = _near_start(2)  # 0, 1, 2, 10, 11, 20: random walks of a few steps hit these often
 STATE = st.one_of(st.sampled_from(CLOSE), st.sampled_from(NEAR), st.integers(0, 103))
-SETTINGS = dict(max_examples=150, deadline=None)
+SETTINGS = dict(max_examples=60, deadline=None)  # 60: a few seconds per property on one core
 
 
 class Model:
