@@ -10,6 +10,7 @@ from tensordict.utils import NestedKey
 from torchrl.modules import ProbabilisticActor
 from torchrl.objectives import LossModule
 
+from srs_torchrl.agents.linear_actor_critic import PrecomputedGradient, linear_actor_critic_gradients
 from srs_torchrl.agents.sarsa_loss import td0_target
 from srs_torchrl.agents.td0 import TD0TargetMixin
 
@@ -99,7 +100,7 @@ class ActorCriticLoss(TD0TargetMixin, LossModule):
     critic_network: TensorDictModuleBase
 
     def __init__(self, actor_network: ProbabilisticActor, critic_network: TensorDictModuleBase,
-                 variant: str = "paper", normalize_step: bool = False):
+                 variant: str = "paper", normalize_step: bool = False, closed_form: bool = True):
         super().__init__()
         if variant not in AC_VARIANTS:
             raise ValueError(f"variant={variant!r}: expected one of {AC_VARIANTS}")
@@ -108,6 +109,28 @@ class ActorCriticLoss(TD0TargetMixin, LossModule):
         self.variant = variant
         self.normalize_step = bool(normalize_step)
         self.gamma = 0.99
+        # Linear heads over one feature module: the gradients in closed form
+        # (srs_torchrl.agents.linear_actor_critic; the fused engine applies the same numbers).
+        self.closed_form = bool(closed_form)
+
+    def linear_parts(self):
+        """``(basis, actor head, critic head)`` when both networks are linear heads over one
+        feature module (``softmax_actor`` / ``linear_critic``), else None."""
+        from tensordict.nn import TensorDictModule
+
+        from srs_torchrl.agents.linear import LinearHead
+
+        def parts(net):
+            heads = [m for m in net.modules() if isinstance(m, LinearHead)]
+            bases = [m.module for m in net.modules()
+                     if isinstance(m, TensorDictModule) and list(m.out_keys) == [self.tensor_keys.features]]
+            return (heads[0], bases[0]) if len(heads) == 1 and len(bases) == 1 else (None, None)
+
+        actor_head, actor_basis = parts(self.actor_network)
+        critic_head, critic_basis = parts(self.critic_network)
+        if actor_head is None or critic_head is None or actor_basis is not critic_basis:
+            return None
+        return actor_basis, actor_head, critic_head
 
 
     def _value(self, td: TensorDictBase, action: torch.Tensor | None) -> torch.Tensor:
@@ -120,7 +143,49 @@ class ActorCriticLoss(TD0TargetMixin, LossModule):
             return q.gather(-1, action.long().unsqueeze(-1)).squeeze(-1)
         return td.get(self.tensor_keys.value).reshape(td.batch_size)
 
+    def _forward_linear(self, tensordict: TensorDictBase, parts) -> TensorDict:
+        basis, actor_head, critic_head = parts
+        keys = self.tensor_keys
+        action = tensordict.get(keys.action).long()
+        batch = action.shape
+        r = batch[0]
+        nxt = tensordict.get("next")
+        phi = basis(tensordict.get(keys.observation))
+        phi = phi.reshape(r, -1, phi.shape[-1])
+        phi_next = basis(nxt.get(keys.observation))
+        phi_next = phi_next.reshape(r, -1, phi_next.shape[-1])
+        next_action = nxt.get(keys.action, None) if self.variant == "paper" else None
+        if self.variant == "paper" and next_action is None:
+            raise KeyError("variant='paper' needs the executed next action at ('next', action)")
+        mask = tensordict.get(keys.mask, None)
+        theta, w = actor_head.weight, critic_head.weight
+        with torch.no_grad():
+            g = linear_actor_critic_gradients(
+                phi, phi_next, theta, w, action.reshape(r, -1),
+                None if next_action is None else next_action.reshape(r, -1), nxt.get(keys.reward).reshape(r, -1),
+                nxt.get(keys.terminated).reshape(r, -1), self.gamma, self.variant, self.normalize_step,
+                None if mask is None else mask.reshape(r, -1))
+            weight, td = g["weight"], g["td_error"]
+            log_pi = torch.log_softmax(g["logits"], -1)
+            log_prob = log_pi.gather(-1, action.reshape(r, -1, 1)).squeeze(-1)
+            loss_critic = 0.5 * (weight * td**2).sum()
+            loss_actor = -(weight * g["signal"] * log_prob).sum()
+            entropy = -(log_pi.exp() * log_pi).sum(-1).mean()
+        return TensorDict(
+            {
+                "loss_actor": PrecomputedGradient.apply(loss_actor, theta, g["grad_actor"]),
+                "loss_critic": PrecomputedGradient.apply(loss_critic, w, g["grad_critic"]),
+                "td_error": (td * (weight != 0)).abs().reshape(batch),
+                "target_value": g["target"].reshape(batch),
+                "entropy": entropy,
+            },
+            batch_size=[],
+        )
+
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        parts = self.linear_parts() if self.closed_form else None
+        if parts is not None:
+            return self._forward_linear(tensordict, parts)
         keys = self.tensor_keys
         action = tensordict.get(keys.action).long()
         batch = action.shape

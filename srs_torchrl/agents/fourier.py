@@ -72,7 +72,13 @@ class FourierBasis(nn.Module):
         if state.shape[-1] != self.state_dim:
             raise ValueError(f"state has {state.shape[-1]} dims, the basis expects {self.state_dim}")
         scaled = ((state.to(torch.float64) - self.low) * self.scale).to(self.dtype)
-        return torch.cos(math.pi * (scaled @ self.coefficients.T.to(self.dtype)))
+        flat = scaled.reshape(-1, scaled.shape[-1])
+        # A one-row product takes a matrix-vector kernel whose rounding differs from the matrix
+        # kernel's; two rows keep every state's features the same numbers whatever the batch
+        # (the fused engine steps a shrinking batch of runs and must match the Collector's).
+        rows = flat if flat.shape[0] != 1 else torch.cat((flat, flat))
+        out = (rows @ self.coefficients.T.to(self.dtype))[: flat.shape[0]]
+        return torch.cos(math.pi * out).reshape(*scaled.shape[:-1], -1)
 
     def extra_repr(self) -> str:
         return f"state_dim={self.state_dim}, order={self.order}, num_features={self.num_features}"

@@ -6,6 +6,7 @@ from tensordict.nn import InteractionType, TensorDictModule, TensorDictSequentia
 from torch import nn
 from torchrl.modules import ProbabilisticActor
 
+from srs_torchrl.agents.linear_actor_critic import linear_values
 from srs_torchrl.agents.qtable import GumbelCategorical
 
 __all__ = ["LinearHead", "linear_critic", "softmax_actor"]
@@ -66,6 +67,8 @@ class LinearHead(nn.Module):
         if features.shape[0] != r or features.shape[-1] != f:
             raise ValueError(f"features of shape {tuple(features.shape)} do not match the head's [runs={r}, ..., "
                              f"features={f}]")
+        if not torch.is_grad_enabled() or not self.weight.requires_grad:
+            return linear_values(features, self.weight)  # the same bmm as the fused engine's
         flat = features.to(self.weight.dtype).reshape(r, -1, f)
         return _BatchedLinear.apply(flat, self.weight).reshape(*features.shape[:-1], a)
 

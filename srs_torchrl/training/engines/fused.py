@@ -1,0 +1,122 @@
+"""What the fused engines share: the loop state of the runs still learning, the shaping's
+per-env tensors for those runs, episode ends (log, reset) and dropping finished runs."""
+from __future__ import annotations
+
+import torch
+
+from srs_torchrl.shaping.transform import SubgoalShaping, advance_subgoals, shaping_term
+from srs_torchrl.training.engines.base import OnPolicyEngine
+
+__all__ = ["FusedEngine", "env_transform"]
+
+
+def env_transform(env, kind):
+    """The first transform of type ``kind`` in a ``TransformedEnv`` (None if absent)."""
+    for t in getattr(env, "transform", []):
+        if isinstance(t, kind):
+            return t
+    return None
+
+
+class FusedEngine(OnPolicyEngine):
+    """Base of the fused engines: every per-run tensor of the loop is ``[m]`` (or ``[m, ...]``)
+    over the runs still learning, ``idx`` their env indices; random numbers are drawn for the
+    whole batch (as the Collector engine draws them) and indexed with ``idx``.
+
+    Subclasses list their loop tensors in ``STATE`` and implement ``_start()`` (the first
+    state, before any step) and ``_iterate()``; they call :meth:`shape` for the shaping and
+    :meth:`end_episodes` when some episode ended.
+    """
+
+    #: Loop tensors common to every fused engine (a subclass adds its own).
+    STATE = ("idx", "node", "count", "phi", "steps", "ep_ret", "ep_env_ret", "episodes_done")
+
+    def __init__(self, experiment, episodes, logger=None, log_interval=50, progress=False):
+        super().__init__(experiment, episodes, logger, log_interval, progress)
+        self.shaping = env_transform(experiment.env, SubgoalShaping)
+        self.extra_state: dict = {}
+
+    # -- loop state ------------------------------------------------------------------------------
+    def _open(self, resume):
+        n = self.n_envs
+        self.idx = torch.arange(n)
+        self.node = torch.zeros(n, dtype=torch.long)
+        self.count = torch.zeros(n, dtype=torch.long)
+        self.phi = torch.zeros(n, dtype=torch.float32)
+        self.centres = self.valid = self.successors = None
+        if self.shaping is not None:  # Phi of a fresh history (0 for the counter and naive potentials)
+            self.phi0 = self.shaping.potential(self.count, self.node, torch.zeros(n, dtype=torch.bool)).float()
+            self.phi = self.phi0.clone()
+            self._rows()
+        self.steps = torch.zeros(n, dtype=torch.long)
+        self.ep_ret = torch.zeros(n, dtype=torch.float32)
+        self.ep_env_ret = torch.zeros(n, dtype=torch.float32)
+        self.episodes_done = torch.zeros(n, dtype=torch.long)
+        self._start(resume is None)
+
+    def _start(self, fresh: bool) -> None:
+        raise NotImplementedError
+
+    def _rows(self):
+        """The shaping's per-env tensors for the runs in the batch."""
+        sh, idx = self.shaping, self.idx
+        self.centres = sh.centres[idx] if sh.centres.shape[0] > 1 else sh.centres
+        self.valid = sh.valid[idx] if sh.valid.shape[0] > 1 else sh.valid
+        self.successors = sh.successors[idx] if sh.successors.shape[0] > 1 else sh.successors
+        self.achiever = sh.achiever.rows(idx)
+        self.phi0_rows = self.phi0[idx]
+
+    def engine_state(self) -> dict:
+        return {"loop": {k: getattr(self, k).clone() for k in self.STATE}, **self.extra_state_dict()}
+
+    def extra_state_dict(self) -> dict:
+        return {}
+
+    def _restore(self, state: dict) -> None:
+        for k in self.STATE:
+            setattr(self, k, state["loop"][k].clone())
+        if self.shaping is not None:
+            self._rows()
+
+    # -- pieces of a step ------------------------------------------------------------------------
+    def shape(self, obs, reward, terminated, node, count, phi, centres, valid, successors):
+        """The shaping of one step (``SubgoalShaping._step`` on flat tensors): new node, count,
+        Phi and the shaped reward (the env reward without shaping)."""
+        if self.shaping is None:
+            return node, count, phi, reward
+        sh = self.shaping
+        hits = self.achiever(obs.reshape(obs.shape[0], -1), centres) & valid
+        node, count, on_subgoal = advance_subgoals(hits, node, count, successors)
+        phi_next = sh.potential(count, node, on_subgoal).to(torch.float32)
+        shaped = reward + shaping_term(phi, phi_next, terminated, sh.gamma, sh.terminal_potential).to(reward.dtype)
+        return node, count, phi_next, shaped
+
+    def end_episodes(self, done, terminated, steps, ep_ret, ep_env_ret, node, count, phi_next) -> bool:
+        """Logs the episodes that ended, resets their runs' counters, drops the runs that have
+        their budget; True when no run is left. The subclass has set its own next state."""
+        idx = self.idx
+        subgoals = count if self.shaping is not None else torch.zeros_like(steps)
+        self.episode_log.add(idx[done], self.episodes_done[done] + 1, steps[done], terminated[done], ep_env_ret[done],
+                             ep_ret[done], subgoals[done])
+        self._episodes_ended(int(done.sum()))
+        zero = torch.zeros((), dtype=torch.long)
+        self.steps = torch.where(done, zero, steps)
+        self.ep_ret = torch.where(done, 0.0, ep_ret)
+        self.ep_env_ret = torch.where(done, 0.0, ep_env_ret)
+        self.node, self.count = torch.where(done, zero, node), torch.where(done, zero, count)
+        self.phi = torch.where(done, self.phi0_rows, phi_next) if self.shaping is not None else phi_next
+        self.episodes_done = self.episodes_done + done.long()
+        keep = self.episodes_done < self.episodes
+        if bool(keep.all()):
+            return False
+        if not bool(keep.any()):
+            return True
+        for k in self.STATE:
+            setattr(self, k, getattr(self, k)[keep])
+        if self.shaping is not None:
+            self._rows()
+        return False
+
+    def continue_episodes(self, steps, ep_ret, ep_env_ret, node, count, phi_next) -> None:
+        self.node, self.count, self.phi = node, count, phi_next
+        self.steps, self.ep_ret, self.ep_env_ret = steps, ep_ret, ep_env_ret
