@@ -176,3 +176,36 @@ def test_linear_head_gradients(steps):
     gx, gw = torch.autograd.grad(out, (x, head.weight), g)
     ex, ew = torch.autograd.grad(expected, (x, head.weight), g)
     assert torch.allclose(gx, ex) and torch.allclose(gw, ew)
+
+
+@pytest.mark.parametrize("variant,normalize", [("paper", False), ("advantage", True)])
+def test_closed_form_gradients_equal_autograd(variant, normalize):
+    """The closed-form gradients ActorCriticLoss hands to autograd (and the fused engine applies)
+    equal autograd's own through the modules, for a batch of runs and several steps each."""
+    from tensordict import TensorDict
+
+    from srs_torchrl.agents import ActorCriticLoss, FourierBasis, LinearHead, linear_critic, softmax_actor
+
+    torch.manual_seed(0)
+    basis = FourierBasis([0.0, 0.0], [1.0, 1.0], order=2)
+    grads = {}
+    for closed in (True, False):
+        torch.manual_seed(1)
+        actor_head = LinearHead(3, basis.num_features, 4, init=0.0)
+        critic_head = LinearHead(3, basis.num_features, 4 if variant == "paper" else 1)
+        with torch.no_grad():
+            actor_head.weight.normal_(); critic_head.weight.normal_()
+        loss = ActorCriticLoss(softmax_actor(basis, actor_head), linear_critic(
+            basis, critic_head, "action_value" if variant == "paper" else "state_value"), variant=variant,
+            normalize_step=normalize, closed_form=closed)
+        loss.make_value_estimator(gamma=0.9)
+        td = TensorDict({"observation": torch.rand(3, 2, 2), "action": torch.randint(0, 4, (3, 2)),
+                         "learn_mask": torch.tensor([[True, True], [True, False], [False, False]]),
+                         "next": {"observation": torch.rand(3, 2, 2), "action": torch.randint(0, 4, (3, 2)),
+                                  "reward": torch.randn(3, 2, 1), "terminated": torch.rand(3, 2, 1) < 0.3}}, [3, 2])
+        out = loss(td)
+        (out["loss_actor"] + out["loss_critic"]).backward()
+        grads[closed] = (actor_head.weight.grad.clone(), critic_head.weight.grad.clone(), out["td_error"].clone())
+    for a, b in zip(grads[True], grads[False]):
+        assert torch.allclose(a, b, atol=1e-5, rtol=1e-5)
+    assert grads[True][0].abs().sum() > 0 and (grads[True][0][2] == 0).all()  # a masked run gets no update

@@ -108,3 +108,30 @@ def test_the_episode_log_is_preallocated_and_nothing_grows_per_step(tmp_path, en
     assert {k: v.data_ptr() for k, v in e.episode_log.data.items()} == before
     assert e.episode_log.num_rows == 30 * 12 and len(sizes) > 100
     assert sizes[10] == sizes[-1]  # no container attribute grows with the steps
+
+
+@pytest.mark.parametrize("overrides", [
+    ["shaping=hsrs", "env.max_steps=400"],                      # the paper's map: collisions, time limits
+    ["shaping=nrs", "env.map=empty", "env.max_steps=1500"],       # the target reached: terminations, subgoals
+    ["shaping=none", "runs=5", "env.map=empty", "env.max_steps=1500", "agent.variant=advantage",
+     "agent.normalize_step=true"],
+])
+def test_pinball_fused_and_collector_write_byte_identical_episodes(tmp_path, overrides):
+    common = ["env=pinball", "runs=1", "episodes=3", *overrides]  # runs=1: one run per human series (10)
+    fused = episodes_csv(tmp_path, "fused", *common, "engine=fused")
+    assert fused == episodes_csv(tmp_path, "collector", *common, "engine=collector")
+    rows = [r.split(",") for r in fused.decode().splitlines()[1:]]
+    assert len(rows) == 3 * len({r[0] for r in rows}) >= 15
+    if "env.map=empty" in overrides:
+        assert {r[4] for r in rows} == {"0", "1"}
+
+
+def test_pinball_auto_is_fused_on_one_start_and_collector_on_several(tmp_path):
+    from srs_torchrl.training.engines.fused_actor_critic import FusedActorCriticEngine
+
+    cfg = config(tmp_path, "env=pinball", "runs=1", "episodes=1")
+    assert isinstance(make_engine(cfg, build_experiment(cfg)), FusedActorCriticEngine)
+    many = tmp_path / "two_starts.cfg"
+    many.write_text("ball 0.02\ntarget 0.9 0.2 0.04\nstart 0.2 0.9 0.3 0.9\n")
+    cfg = config(tmp_path, "env=pinball", "runs=1", "episodes=1", f"env.map={many}", "shaping=none")
+    assert isinstance(make_engine(cfg, build_experiment(cfg)), CollectorEngine)

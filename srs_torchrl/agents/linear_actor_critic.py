@@ -35,9 +35,13 @@ def linear_values(features: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
 
 
 def _outer_sum(phi: torch.Tensor, coef: torch.Tensor) -> torch.Tensor:
-    """``sum_t phi[r, t, :, None] * coef[r, t, None, :]`` -> ``[R, F, A]`` (one step: a broadcast product)."""
+    """``sum_t phi[r, t, :, None] * coef[r, t, None, :]`` -> ``[R, F, A]``.
+
+    One step is an outer product per run: a ``bmm`` with an inner dim of 1 gives the same
+    numbers as the broadcast product (one rounding per element) about four times faster on a
+    CPU, where a broadcast over a last dim of 5 actions is slow."""
     if phi.shape[1] == 1:
-        return phi[:, 0, :, None] * coef[:, 0, None, :]
+        return torch.bmm(phi[:, 0, :, None], coef[:, 0, None, :])
     return torch.bmm(phi.transpose(1, 2), coef)
 
 
