@@ -1,13 +1,21 @@
 # @package _global_
-# The paper's four-rooms comparison: the base learner, HSRS, RSRS and NRS with the paper's
-# runs (100 per series), episodes (1000) and eta (0.01), as one Hydra multirun:
+# The paper's four-rooms comparison as its text states it: the base learner (SARSA), HSRS, RSRS
+# and NRS with 100 runs per series, 1000 episodes, lr 0.01, eta 0.01 (NRS 0.01), slip 0.33, as
+# one Hydra multirun of four jobs, two at a time (both cores):
 #   python -m srs_torchrl.train experiment=paper_fourrooms
 #   python -m srs_torchrl.report outputs/multirun/<date>/<time>
+# The authors' code values instead: experiment=paper_fourrooms_authors.
 defaults:
   - override /env: fourrooms
+  - override /agent: fourrooms
+  - override /hydra/launcher: joblib
+
+reproduces: paper
 
 hydra:
   mode: MULTIRUN
+  launcher:
+    n_jobs: 2
   sweeper:
     params:
       shaping: none,hsrs,rsrs,nrs
