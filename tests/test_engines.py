@@ -32,9 +32,9 @@ def episodes_csv(tmp_path, name, *overrides) -> bytes:
 NEAR = ["env.goal=40", "env.max_steps=150", "runs=3", "episodes=12"]
 
 
-@pytest.mark.parametrize("method", ["hsrs", "nrs", "rsrs", "none"])
+@pytest.mark.parametrize("method", ["hsrs", "nrs", "rsrs", "none", "nrs shaping.variant=authors"])
 def test_fused_and_collector_write_byte_identical_episodes(tmp_path, method):
-    overrides = [*NEAR, f"shaping={method}"]
+    overrides = [*NEAR, f"shaping={method.split()[0]}", *method.split()[1:]]
     fused = episodes_csv(tmp_path, "fused", *overrides, "engine=fused")
     collector = episodes_csv(tmp_path, "collector", *overrides, "engine=collector")
     assert fused == collector

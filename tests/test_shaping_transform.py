@@ -294,3 +294,27 @@ def test_bad_arguments():
         make_transform(gamma=1.5)
     with pytest.raises(ValueError, match="eta=-1"):
         CounterPotential(-1.0)
+
+
+def test_authors_naive_potential_pays_eta_on_the_achieving_step_only():
+    """shaping=nrs shaping.variant=authors: Phi = eta on the step a new subgoal is achieved, 0 after
+    (the authors' NaiveSRS), by hand on a deterministic walk right along the top row: 0 -> 1 -> 2 -> 3
+    with the series [1, 2]."""
+    from torchrl.envs import TransformedEnv
+
+    from srs_torchrl.envs import FourRoomsEnv
+    from srs_torchrl.shaping import SubgoalSeries, SubgoalShaping, make_potential
+
+    eta, gamma = 0.5, 0.9
+    env = TransformedEnv(FourRoomsEnv(batch_size=[1], slip=0.0), SubgoalShaping(
+        SubgoalSeries.ordered([[1, 2]]), potential=make_potential("naive", eta, variant="authors"), gamma=gamma))
+    td = env.reset()
+    shaped = []
+    for _ in range(3):
+        td["action"] = torch.tensor([1])
+        out = env.step(td)
+        shaped.append(out["next", "reward"].item() - out["next", "env_reward"].item())
+        td = env.step_mdp(out) if hasattr(env, "step_mdp") else out["next"]
+    assert shaped == pytest.approx([gamma * eta, gamma * eta - eta, -eta])
+    with pytest.raises(ValueError, match="naive potential"):
+        make_potential("counter", eta, variant="authors")

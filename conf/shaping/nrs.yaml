@@ -8,3 +8,4 @@ potential: naive
 subgoals: human
 eta: ${env.nrs_eta}
 terminal_potential: zero
+variant: paper             # paper: Phi(s) = eta on subgoal states | authors: eta on the step a subgoal is achieved (their shaper's NaiveSRS)

@@ -86,7 +86,7 @@ class LearnedPotential(Potential):
             raise ValueError(f"{flat.numel()} abstract states do not split into {self.groups} groups")
         return flat.reshape(self.groups, -1)
 
-    def forward(self, count, node, on_subgoal):
+    def forward(self, count, node, on_subgoal, advanced=None):
         idx = self._grouped(node)
         return (self.eta * self.values.gather(1, idx)).reshape(node.shape)
 

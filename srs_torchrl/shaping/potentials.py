@@ -7,15 +7,21 @@ import math
 import torch
 from torch import nn
 
-__all__ = ["Potential", "CounterPotential", "NaivePotential", "make_potential"]
+__all__ = ["Potential", "CounterPotential", "NaivePotential", "NaiveTransitionPotential", "make_potential",
+           "NAIVE_VARIANTS"]
+
+#: ``paper``: NRS as the paper defines it, Phi(s) = eta on subgoal states. ``authors``: the
+#: authors' ``shaper`` library (``NaiveSRS``), Phi = eta on the step a new subgoal is achieved.
+NAIVE_VARIANTS = ("paper", "authors")
 
 
 class Potential(nn.Module):
-    """Base class. ``forward(count, node, on_subgoal) -> phi``, all ``[..., 1]``.
+    """Base class. ``forward(count, node, on_subgoal, advanced=None) -> phi``, all ``[..., 1]``.
 
     ``count`` is the number of subgoals achieved in order so far, ``node`` the abstract state
     (last subgoal achieved, 0 for none), ``on_subgoal`` whether the current state achieves any
-    subgoal of the series (order ignored).
+    subgoal of the series (order ignored), ``advanced`` whether the step into this state
+    achieved a new subgoal (False at a reset).
     """
 
     #: False for a potential that changes while the agent learns (the learned one): shaping
@@ -52,7 +58,7 @@ class CounterPotential(Potential):
         super().__init__(eta)
         self.num_subgoals = num_subgoals
 
-    def forward(self, count, node, on_subgoal):
+    def forward(self, count, node, on_subgoal, advanced=None):
         return self.eta * count.to(torch.float32)
 
     def bounds(self, reward_range, gamma):
@@ -72,25 +78,56 @@ class NaivePotential(Potential):
         tensor([[0.5000]])
     """
 
-    def forward(self, count, node, on_subgoal):
+    def forward(self, count, node, on_subgoal, advanced=None):
         return self.eta * on_subgoal.to(torch.float32)
 
     def bounds(self, reward_range, gamma):
         return 0.0, self.eta
 
 
+class NaiveTransitionPotential(Potential):
+    """NRS as the authors' ``shaper`` library has it (``NaiveSRS``): ``Phi = eta`` on the step at
+    which a new subgoal (in order) is achieved, 0 on every later step.
+
+    Their potential is a function of the time since the last subgoal transition (eta when it
+    is 0), not of the state: the bonus ``gamma * eta`` is paid on the step that achieves the
+    subgoal and ``-eta`` is taken back on the next step, wherever the agent goes.
+    ``shaping=nrs shaping.variant=authors``.
+
+    Examples:
+        >>> NaiveTransitionPotential(0.5)(torch.tensor([[1]]), torch.tensor([[1]]), torch.tensor([[True]]),
+        ...                               torch.tensor([[True]]))
+        tensor([[0.5000]])
+    """
+
+    def forward(self, count, node, on_subgoal, advanced=None):
+        if advanced is None:
+            raise ValueError("NaiveTransitionPotential needs `advanced` (did this step achieve a new subgoal)")
+        return self.eta * advanced.to(torch.float32)
+
+    def bounds(self, reward_range, gamma):
+        return 0.0, self.eta
+
+
 def make_potential(kind: str, eta: float, num_subgoals: int | None = None, groups: int = 1, lr: float = 0.1,
-                   init: float = 0.0) -> Potential:
+                   init: float = 0.0, variant: str = "paper") -> Potential:
     """Builds a potential from its config name: ``counter``, ``naive`` or ``learned``.
+
+    ``variant`` (``naive`` only, one of :data:`NAIVE_VARIANTS`): ``authors`` builds
+    :class:`NaiveTransitionPotential`.
 
     ``learned`` (:class:`~srs_torchrl.shaping.learned_potential.LearnedPotential`) needs
     ``num_subgoals`` (its table has ``num_subgoals + 1`` abstract states), ``groups`` (one
     table per independent run; envs map to groups run-major), its step size ``lr`` and ``init``.
     """
+    if variant not in NAIVE_VARIANTS:
+        raise ValueError(f"shaping.variant={variant!r}: expected one of {NAIVE_VARIANTS}")
+    if kind == "naive":
+        return NaivePotential(eta) if variant == "paper" else NaiveTransitionPotential(eta)
+    if variant != "paper" and kind != "none":
+        raise ValueError(f"shaping.variant={variant!r} applies to the naive potential (NRS) only, not {kind!r}")
     if kind == "counter":
         return CounterPotential(eta, num_subgoals=num_subgoals)
-    if kind == "naive":
-        return NaivePotential(eta)
     if kind == "learned":
         from srs_torchrl.shaping.learned_potential import LearnedPotential
 

@@ -180,7 +180,8 @@ class SubgoalShaping(Transform):
         device = tensordict_reset.device or self.centres.device
         zeros = torch.zeros(shape, dtype=torch.long, device=device)
         # Phi of a fresh history: 0 for the counter and naive potentials, eta * V(0) for a learned one.
-        phi0 = self.potential(zeros, zeros, torch.zeros(shape, dtype=torch.bool, device=device)).reshape(shape)
+        no = torch.zeros(shape, dtype=torch.bool, device=device)
+        phi0 = self.potential(zeros, zeros, no, no).reshape(shape)
         for key, dtype, init in ((self.count_key, torch.long, zeros), (self.node_key, torch.long, zeros),
                                  (self.potential_key, torch.float32, phi0.to(torch.float32))):
             value = None if tensordict is None else tensordict.get(key, default=None)
@@ -203,7 +204,7 @@ class SubgoalShaping(Transform):
         phi = tensordict.get(self.potential_key)
         new_node, new_count, on_subgoal = self._advance(next_tensordict.get(self.in_key), node, count, batch)
         new_node, new_count, on_subgoal = new_node.reshape(shape), new_count.reshape(shape), on_subgoal.reshape(shape)
-        phi_next = self.potential(new_count, new_node, on_subgoal).reshape(shape)
+        phi_next = self.potential(new_count, new_node, on_subgoal, new_count != count.reshape(shape)).reshape(shape)
         terminated = next_tensordict.get(self.terminated_key).reshape(shape)
         reward = next_tensordict.get(self.reward_key)
         shaping = shaping_term(phi.reshape(shape), phi_next, terminated, self.gamma,

@@ -168,7 +168,7 @@ def build_experiment(cfg: DictConfig) -> Experiment:
                 series.to(device), achiever=achiever,
                 # learned: one value table per env (every env is an independent run here)
                 potential=make_potential(sh.potential, sh.eta, num_subgoals=series.num_subgoals, groups=n_envs,
-                                         lr=sh.learned_lr, init=sh.learned_init),
+                                         lr=sh.learned_lr, init=sh.learned_init, variant=sh.variant),
                 gamma=cfg.agent.gamma, terminal_potential=sh.terminal_potential,
             )
         )

@@ -101,8 +101,8 @@ def recompute_shaping(batch: TensorDictBase, shaping: SubgoalShaping) -> None:
     potential, from the stored abstract states (``[R, B]`` batches, run-major)."""
     pot = shaping.potential
     nxt = batch.get("next")
-    phi = pot(batch.get("subgoal_count"), batch.get("subgoal_node"), None)
-    phi_next = pot(nxt.get("subgoal_count"), nxt.get("subgoal_node"), None)
+    phi = pot(batch.get("subgoal_count"), batch.get("subgoal_node"), None, None)
+    phi_next = pot(nxt.get("subgoal_count"), nxt.get("subgoal_node"), None, None)
     if shaping.terminal_potential == "zero":
         phi_next = torch.where(nxt.get("terminated").reshape(phi_next.shape), torch.zeros_like(phi_next), phi_next)
     env_reward = nxt.get("env_reward")

@@ -45,7 +45,8 @@ class FusedEngine(OnPolicyEngine):
         self.phi = torch.zeros(n, dtype=torch.float32)
         self.centres = self.valid = self.successors = None
         if self.shaping is not None:  # Phi of a fresh history (0 for the counter and naive potentials)
-            self.phi0 = self.shaping.potential(self.count, self.node, torch.zeros(n, dtype=torch.bool)).float()
+            no = torch.zeros(n, dtype=torch.bool)
+            self.phi0 = self.shaping.potential(self.count, self.node, no, no).float()
             self.phi = self.phi0.clone()
             self._rows()
         self.steps = torch.zeros(n, dtype=torch.long)
@@ -86,8 +87,9 @@ class FusedEngine(OnPolicyEngine):
             return node, count, phi, reward
         sh = self.shaping
         hits = self.achiever(obs.reshape(obs.shape[0], -1), centres) & valid
-        node, count, on_subgoal = advance_subgoals(hits, node, count, successors)
-        phi_next = sh.potential(count, node, on_subgoal).to(torch.float32)
+        node, new_count, on_subgoal = advance_subgoals(hits, node, count, successors)
+        phi_next = sh.potential(new_count, node, on_subgoal, new_count != count).to(torch.float32)
+        count = new_count
         shaped = reward + shaping_term(phi, phi_next, terminated, sh.gamma, sh.terminal_potential).to(reward.dtype)
         return node, count, phi_next, shaped
 
