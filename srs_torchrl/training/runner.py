@@ -216,7 +216,7 @@ class _EpisodeJob:
         steps, reached, m = self._measures(engine, cfg)
         summary = summarize_runs(steps, x.series_labels, list(m.thresholds), m.smoothing, m.asymptotic_window,
                                  reached)
-        summary.update(engine=type(engine).__name__, env_steps=engine.stats.env_steps)
+        summary.update(engine=type(engine).__name__, env_steps=engine.stats.env_steps, **engine.stats.extra)
         if logger is not None:
             curve = steps.mean(0)
             sem = steps.std(0) / max(steps.shape[0], 1) ** 0.5 if steps.shape[0] > 1 else torch.zeros_like(curve)

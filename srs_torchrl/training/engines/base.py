@@ -148,9 +148,12 @@ class OnPolicyEngine:
                 self._bar = tqdm(total=self.n_envs * self.episodes, initial=self.episode_log.num_rows, unit="ep",
                                  desc="episodes", smoothing=0.05, mininterval=2.0)
             self._t_log, self._steps_at_log = time.perf_counter(), self.stats.env_steps
+            self._t_loop, self._steps0, self._full_batch = time.perf_counter(), self.stats.env_steps, None
             try:
                 while not self._iterate():
                     self.stats.iterations += 1
+                    if self._full_batch is None and self.active_runs() < self.n_envs:
+                        self._full_batch = (time.perf_counter() - self._t_loop, self.stats.env_steps - self._steps0)
                     if (self.logger is not None and self.stats.iterations % self.log_interval == 0
                             and time.perf_counter() - self._t_log >= self.MIN_LOG_S):
                         self._log_scalars()
@@ -168,7 +171,19 @@ class OnPolicyEngine:
                     self._bar.close()
                     self._bar = None
         self.stats.wall_s = self._wall_before + time.perf_counter() - self._t0
+        loop_s, loop_steps = time.perf_counter() - self._t_loop, self.stats.env_steps - self._steps0
+        full_s, full_steps = self._full_batch or (loop_s, loop_steps)
+        if full_s > 0 and full_steps > 0 and loop_s > 0:
+            # The tail: how much longer the job took than its learned steps at the full batch's rate.
+            full_sps = full_steps / full_s
+            self.stats.extra.update(full_batch_steps_per_second=full_sps, full_batch_s=full_s,
+                                    tail_ratio=loop_s / (loop_steps / full_sps))
         return self.episode_log
+
+    def active_runs(self) -> int:
+        """How many runs the engine still steps (a fused engine drops the finished ones)."""
+        idx = getattr(self, "idx", None)
+        return self.n_envs if idx is None else int(idx.shape[0])
 
     def _episodes_ended(self, count: int) -> None:
         if self._bar is not None:
