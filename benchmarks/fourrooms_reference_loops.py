@@ -99,3 +99,56 @@ def fused_torch(runs: int, seconds: float, lr=0.01, gamma=0.99, temperature=0.01
         a = torch.where(done, act(s), a2)
         steps += runs
     return steps / (time.perf_counter() - t0)
+
+
+def fused_torch_compiled(runs: int, seconds: float, lr=0.01, gamma=0.99, temperature=0.01, eta=0.01, slip=1 / 3,
+                         max_steps=1000, seed=0) -> float:
+    """``fused_torch`` with its whole step under ``torch.compile`` (Gumbel-max actions, uniforms drawn
+    outside the graph): the compiled fused reference the issue's targets are a ratio of."""
+    torch.manual_seed(seed)
+    table = ENV.table
+    sub = torch.tensor(SUBGOALS)
+    q = torch.zeros(runs, 104, 4)
+    idx = torch.arange(runs)
+
+    def act(state, u):
+        return (q[idx, state] / temperature - torch.log(-torch.log(u.clamp(min=1e-38)))).argmax(-1)
+
+    def step(s, a, c, t, phi, u, shift, u1, u2):
+        exec_a = torch.where(u < slip, (a + shift) % 4, a)
+        s2 = table[s, exec_a]
+        t = t + 1
+        hit = (c < 2) & (s2 == sub[c.clamp(max=1)])
+        c2 = c + hit.long()
+        term = s2 == GOAL
+        phi2 = eta * c2.float()
+        r = term.float() + gamma * torch.where(term, 0.0, phi2) - phi
+        a2 = act(s2, u1)
+        trunc = (t >= max_steps) & ~term
+        target = r + gamma * torch.where(term, 0.0, q[idx, s2, a2])
+        new_q = q[idx, s, a] + lr * (target - q[idx, s, a])
+        done = term | trunc
+        s_n = torch.where(done, START, s2)
+        a_n = torch.where(done, act(s_n, u2), a2)
+        return s_n, a_n, torch.where(done, 0, c2), torch.where(done, 0, t), torch.where(done, 0.0, phi2), s, a, new_q
+
+    cstep = torch.compile(step, fullgraph=True)
+    s = torch.full((runs,), START)
+    a = act(s, torch.rand(runs, 4))
+    c = torch.zeros(runs, dtype=torch.long)
+    t = torch.zeros(runs, dtype=torch.long)
+    phi = torch.zeros(runs)
+
+    def draws():
+        return torch.rand(runs), torch.randint(1, 4, (runs,)), torch.rand(runs, 4), torch.rand(runs, 4)
+
+    for _ in range(3):  # compile and warm up outside the clock
+        s, a, c, t, phi, s0, a0, new_q = cstep(s, a, c, t, phi, *draws())
+        q[idx, s0, a0] = new_q
+    steps = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        s, a, c, t, phi, s0, a0, new_q = cstep(s, a, c, t, phi, *draws())
+        q[idx, s0, a0] = new_q
+        steps += runs
+    return steps / (time.perf_counter() - t0)

@@ -1,56 +1,68 @@
-"""Learning throughput on four-rooms HSRS: srs_torchrl.train vs a one-run numpy loop vs fused torch.
+"""Four-rooms HSRS learning throughput of ``python -m srs_torchrl.train`` against references, in one run.
 
-    python benchmarks/fourrooms_throughput.py [--seconds 20] [--envs 100 1000] [--steps-per-batch 1]
+    python benchmarks/fourrooms_throughput.py [--runs 1 10 100] [--seconds 15] [--episodes 1000]
 
-Prints env steps per second (including the SARSA update) of each, measured in one process one
-after the other, and the ratios. The srs_torchrl number times ``OnlineTrainer`` (the Collector
-loop of ``python -m srs_torchrl.train``) on a job that does not finish within the time
-budget, after one warm-up batch.
+For each ``runs`` (x 10 participant series = envs), a whole job of the real entry point
+(``python -m srs_torchrl.train runs=R episodes=E`` in a subprocess: the default fused engine,
+the episode log, the progress bar, TensorBoard and checkpoints every 120 s all on) is run to its
+end; its env steps per second, its full-batch throughput and its tail ratio come from its
+``summary.json``. In the same benchmark run, one after the other: the one-run numpy loop (the
+way the paper's code ran) and the compiled fused torch loop (no framework at all) at the same
+number of envs. Prints JSON with the ratios the speed issue asks for.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
 
 sys.path.insert(0, str(Path(__file__).parent))
-from fourrooms_reference_loops import fused_torch, numpy_one_run  # noqa: E402
-from timing import run_header, timed_run  # noqa: E402
-
-from srs_torchrl.config import register_configs  # noqa: E402
-from srs_torchrl.train import CONF_DIR  # noqa: E402
-from srs_torchrl.training.builders import build_experiment  # noqa: E402
-from srs_torchrl.training.online import OnlineTrainer  # noqa: E402
+from fourrooms_reference_loops import fused_torch_compiled, numpy_one_run  # noqa: E402
+from timing import run_header  # noqa: E402
 
 
-def srs_torchrl_sps(n_envs: int, seconds: float, steps_per_batch: int) -> float:
-    register_configs()
-    runs = n_envs // 10  # 10 participant series x runs
-    with initialize_config_dir(CONF_DIR, version_base="1.3"):
-        cfg = compose("config", overrides=[f"runs={runs}", "episodes=100000", "output_dir=/tmp/bench",
-                                           "progress=false", f"steps_per_batch={steps_per_batch}"])
-    return timed_run(OnlineTrainer(build_experiment(cfg), cfg.episodes, cfg.steps_per_batch), seconds)
+def train_job(runs: int, episodes: int, *extra: str) -> dict:
+    """A whole ``python -m srs_torchrl.train`` job; its summary plus the process's wall and peak RSS."""
+    with tempfile.TemporaryDirectory() as tmp:
+        job = Path(tmp) / "job"
+        cmd = ["/usr/bin/time", "-f", "%e %M", sys.executable, "-W", "ignore", "-m", "srs_torchrl.train",
+               f"runs={runs}", f"episodes={episodes}", f"hydra.run.dir={job}", *extra]
+        t0 = time.perf_counter()
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            raise RuntimeError(r.stderr[-3000:])
+        wall, rss_kb = r.stderr.strip().splitlines()[-1].split()
+        s = json.loads((job / "summary.json").read_text())
+    keys = ("engine", "env_steps", "wall_s", "steps_per_second", "full_batch_steps_per_second", "tail_ratio")
+    return {**{k: s.get(k) for k in keys}, "process_wall_s": float(wall), "peak_rss_mb": int(rss_kb) / 1024,
+            "timed_wall_s": time.perf_counter() - t0, "command": " ".join(cmd[3:])}
 
 
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("--seconds", type=float, default=20.0)
-    p.add_argument("--envs", type=int, nargs="+", default=[100, 1000])
-    p.add_argument("--steps-per-batch", type=int, default=1)
-    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--runs", type=int, nargs="+", default=[1, 10, 100], help="runs per series (envs = 10 x runs)")
+    p.add_argument("--episodes", type=int, default=1000)
+    p.add_argument("--seconds", type=float, default=15.0, help="time of each reference loop")
+    p.add_argument("--extra", nargs="*", default=[], help="more overrides for the jobs, e.g. compile=true")
     args = p.parse_args()
-    torch.set_num_threads(args.threads)
-    out = {**run_header(), "seconds": args.seconds, "steps_per_batch": args.steps_per_batch}
+    torch.set_num_threads(1)
+    out = {**run_header(), "episodes": args.episodes}
     out["numpy_one_run"] = numpy_one_run(args.seconds)
-    for n in args.envs:
-        out[f"fused_torch_{n}"] = fused_torch(n, args.seconds)
-        out[f"srs_torchrl_{n}"] = srs_torchrl_sps(n, args.seconds, args.steps_per_batch)
-        out[f"ratio_vs_numpy_{n}"] = out[f"srs_torchrl_{n}"] / out["numpy_one_run"]
-        out[f"ratio_vs_fused_{n}"] = out[f"srs_torchrl_{n}"] / out[f"fused_torch_{n}"]
+    for runs in args.runs:
+        n = 10 * runs
+        job = train_job(runs, args.episodes, *args.extra)
+        ref = fused_torch_compiled(n, args.seconds)
+        out[f"envs_{n}"] = {"srs_torchrl_job": job, "fused_compiled_reference": ref,
+                            "ratio_vs_reference": job["steps_per_second"] / ref,
+                            "ratio_vs_numpy_one_run": job["steps_per_second"] / out["numpy_one_run"]}
+        print(json.dumps({f"envs_{n}": out[f"envs_{n}"]}), flush=True)
+    out["loadavg_after"] = [round(x, 2) for x in __import__("os").getloadavg()]
     print(json.dumps(out, indent=1))
 
 

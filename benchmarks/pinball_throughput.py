@@ -6,9 +6,9 @@
 Prints JSON: env steps per second (including the actor-critic update) of the one-run loop of
 ``pinball_reference_loop.py`` (the way the paper's code ran) and of ``srs_torchrl`` at each
 ``--envs`` (``env=pinball shaping=hsrs runs=<n/10>``: 10 participant series x runs), measured
-in this process one after the other, and the ratios. The srs_torchrl number times
-``OnlineTrainer`` (the Collector loop of ``python -m srs_torchrl.train``) on a job that does not
-finish within the time budget, the clock starting after one collector batch.
+in this process one after the other, and the ratios. The srs_torchrl number times the engine
+``python -m srs_torchrl.train env=pinball`` runs (the fused engine, numba physics) on a job
+that does not finish within the time budget, the clock starting after its first step.
 
 It also gives an ESTIMATE (not a measurement) of the wall time of the full pinball comparison
 (``experiment=paper_pinball``: AC on 100 envs, HSRS / RSRS / NRS on 1000 envs each, 250
@@ -37,7 +37,7 @@ from timing import run_header, timed_run  # noqa: E402
 from srs_torchrl.config import register_configs  # noqa: E402
 from srs_torchrl.train import CONF_DIR  # noqa: E402
 from srs_torchrl.training.builders import build_experiment  # noqa: E402
-from srs_torchrl.training.online import OnlineTrainer  # noqa: E402
+from srs_torchrl.training.runner import make_engine  # noqa: E402
 
 EPISODES = 250
 #: The paper's comparison: (method, shaping, runs per series or runs, envs).
@@ -51,12 +51,14 @@ class _Budget(Exception):
     pass
 
 
-def _trainer(shaping: str, runs: int) -> OnlineTrainer:
+def _trainer(shaping: str, runs: int, engine: str = "fused"):
+    """The engine ``python -m srs_torchrl.train env=pinball`` runs (``engine``: fused or collector)."""
     register_configs()
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
         cfg = compose("config", overrides=["env=pinball", f"shaping={shaping}", f"runs={runs}", "episodes=100000",
-                                           "output_dir=/tmp/bench", "progress=false", "steps_per_batch=1"])
-    return OnlineTrainer(build_experiment(cfg), cfg.episodes, cfg.steps_per_batch)
+                                           "output_dir=/tmp/bench", "progress=false", "steps_per_batch=1",
+                                           f"engine={engine}"])
+    return make_engine(cfg, build_experiment(cfg))
 
 
 def srs_torchrl_sps(n_envs: int, seconds: float, shaping: str = "hsrs") -> float:
@@ -78,7 +80,7 @@ def profile_breakdown(n_envs: int, seconds: float) -> dict:
     log. "collector/trainer rest" is the iteration time not inside any of them (the
     Collector's own TensorDict work, the trainer's reshapes and bookkeeping).
     """
-    trainer = _trainer("hsrs", n_envs // 10)
+    trainer = _trainer("hsrs", n_envs // 10, engine="collector")  # the breakdown wraps the Collector path
     env = trainer.x.env
     base = env.base_env
     shaping = next(t for t in env.transform if type(t).__name__ == "SubgoalShaping")

@@ -1,4 +1,4 @@
-"""Timing a real ``OnlineTrainer`` for a fixed wall-clock budget (shared by the benchmarks)."""
+"""Timing a real training engine for a fixed wall-clock budget (shared by the benchmarks)."""
 from __future__ import annotations
 
 import os
@@ -12,24 +12,25 @@ class _Budget(Exception):
 
 
 def timed_run(trainer, seconds: float) -> float:
-    """Env steps/s of ``trainer.run()`` from the end of its first batch until ``seconds`` later.
+    """Env steps/s of ``trainer.run()`` from the end of its first iteration until ``seconds`` later.
 
-    The clock hooks the trainer's once-per-batch episode logging, so it measures whole batches
-    (collector step, shaping, update) and nothing of the set-up.
+    The clock hooks the engine's ``_iterate`` (one batched step and its update), so it measures
+    whole iterations and nothing of the set-up.
     """
     start = {}
-    log_episodes = trainer._log_episodes
+    iterate = trainer._iterate
 
-    def timed(*args, **kwargs):
-        log_episodes(*args, **kwargs)
+    def timed():
+        done = iterate()
         now = time.perf_counter()
         if not start:
             start.update(t=now, steps=trainer.stats.env_steps)
         elif now - start["t"] > seconds:
             start.update(end=now, end_steps=trainer.stats.env_steps)
             raise _Budget
+        return done
 
-    trainer._log_episodes = timed
+    trainer._iterate = timed
     try:
         trainer.run()
     except _Budget:

@@ -1,0 +1,134 @@
+"""Memory of a long job: RSS growth after the first 1000 iterations (issue: the main job runs out of memory).
+
+    python benchmarks/memory_growth.py fourrooms [--runs 100] [--iterations 50000] [--engine fused]
+    python benchmarks/memory_growth.py pickplace [--cycles 40]
+
+Runs the job's real engine in this process (four-rooms: the default fused engine or
+``--engine collector``, with the TensorBoard logger and checkpoints on; pick-and-place: the DDPG
+epochs trainer) and samples the process's RSS (``/proc/self/statm``) every 100 iterations
+(pick-and-place: every cycle). Prints JSON: RSS after the warm-up, at the end, the growth, and
+the peak (``ru_maxrss``).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import sys
+import tempfile
+from pathlib import Path
+
+import torch
+from hydra import compose, initialize_config_dir
+
+sys.path.insert(0, str(Path(__file__).parent))
+from timing import run_header  # noqa: E402
+
+from srs_torchrl.config import register_configs  # noqa: E402
+from srs_torchrl.config_dir import CONF_DIR  # noqa: E402
+from srs_torchrl.training.builders import build_experiment  # noqa: E402
+from srs_torchrl.training.checkpoint import Checkpointer  # noqa: E402
+
+PAGE_MB = os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * PAGE_MB
+
+
+class _Stop(Exception):
+    pass
+
+
+def compose_cfg(*overrides):
+    register_configs()
+    with initialize_config_dir(CONF_DIR, version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
+def fourrooms(args) -> dict:
+    from srs_torchrl.training.runner import make_engine, make_logger
+
+    tmp = Path(tempfile.mkdtemp())
+    cfg = compose_cfg(f"runs={args.runs}", "episodes=100000", f"output_dir={tmp}", "progress=false",
+                      f"engine={args.engine}")
+    torch.manual_seed(0)
+    engine = make_engine(cfg, build_experiment(cfg), make_logger(cfg, tmp))
+    samples = []
+    step = engine._iterate
+
+    def sampled():
+        done = step()
+        if engine.stats.iterations % 100 == 0:
+            samples.append((engine.stats.iterations, rss_mb()))
+            if engine.stats.iterations >= args.iterations:
+                raise _Stop
+        return done
+
+    engine._iterate = sampled
+    try:
+        engine.run(Checkpointer(tmp, 5.0))
+    except _Stop:
+        pass
+    return {"job": f"four-rooms {engine.n_envs} envs, {type(engine).__name__}", "samples": samples}
+
+
+def pickplace(args) -> dict:
+    from srs_torchrl.training.offpolicy import OffPolicyTrainer
+
+    tmp = Path(tempfile.mkdtemp())
+    cfg = compose_cfg("env=pickplace", "shaping=hsrs", f"runs={args.runs}", "epochs=1000", f"output_dir={tmp}",
+                      "progress=false", "env.workers=2", "env.parallel=false", "agent.test_rollouts=2")
+    torch.manual_seed(0)
+    x = build_experiment(cfg)
+    ag = cfg.agent
+    trainer = OffPolicyTrainer(x, cfg.epochs, ag.cycles, ag.rollouts_per_cycle, ag.batches, ag.test_rollouts)
+    samples = []
+    learn = trainer._learn
+    calls = {"n": 0}
+
+    def sampled():
+        out = learn()
+        calls["n"] += 1
+        if calls["n"] % ag.batches == 0:  # once per cycle
+            samples.append((calls["n"] // ag.batches, rss_mb()))
+            if len(samples) >= args.cycles:
+                raise _Stop
+        return out
+
+    trainer._learn = sampled
+    try:
+        trainer.run(Checkpointer(tmp, 30.0))
+    except _Stop:
+        pass
+    finally:
+        x.env.close()
+    return {"job": f"pick-and-place {x.runs} runs x {x.workers} workers, cycles of {ag.batches} batches",
+            "samples": samples}
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("domain", choices=["fourrooms", "pickplace"])
+    p.add_argument("--runs", type=int, default=None)
+    p.add_argument("--iterations", type=int, default=50000)
+    p.add_argument("--engine", default="fused")
+    p.add_argument("--cycles", type=int, default=40)
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    if args.runs is None:
+        args.runs = 100 if args.domain == "fourrooms" else 2
+    out = {**run_header(), **(fourrooms(args) if args.domain == "fourrooms" else pickplace(args))}
+    s = out.pop("samples")
+    warm = next((r for i, r in s if i >= (1000 if args.domain == "fourrooms" else 5)), s[0][1])
+    out.update(rss_after_warmup_mb=round(warm, 1), rss_end_mb=round(s[-1][1], 1),
+               growth_after_warmup_mb=round(s[-1][1] - warm, 1), iterations=s[-1][0],
+               peak_rss_mb=round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+               rss_every_tenth=[(i, round(r, 1)) for i, r in s[:: max(1, len(s) // 10)]])
+    print(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
