@@ -3,12 +3,19 @@
 # paper's runs (100 per series), episodes (250) and eta (100), as one Hydra multirun:
 #   python -m srs_torchrl.train experiment=paper_pinball
 #   python -m srs_torchrl.report outputs/multirun/<date>/<time>
+#   python -m srs_torchrl.train experiment=paper_pinball runs=10   # 10 series x 10 runs (1/10 scale)
+# The authors' code values instead: experiment=paper_pinball_authors.
 defaults:
   - override /env: pinball
   - override /agent: pinball
+  - override /hydra/launcher: joblib
+
+reproduces: paper
 
 hydra:
   mode: MULTIRUN
+  launcher:
+    n_jobs: 2
   sweeper:
     params:
       shaping: none,hsrs,rsrs,nrs
