@@ -52,11 +52,17 @@ __all__ = ["Job", "MEASURES", "Measure", "find_jobs", "build_report", "main", "P
 
 #: How the paper names our shaping choices, per domain (``none`` is the base learner).
 PAPER_METHOD_NAMES = {
-    "fourrooms": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "SARSA", "nrs": "NRS"},
-    "pinball": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "AC", "nrs": "NRS"},
+    "fourrooms": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "SARSA", "nrs": "NRS", "nrs_authors": "NRS (authors')"},
+    "pinball": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "AC", "nrs": "NRS", "nrs_authors": "NRS (authors')"},
     "pickplace": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "DDPG", "nrs": "NRS"},
 }
-METHOD_ORDER = ["hsrs", "rsrs", "none", "nrs"]
+METHOD_ORDER = ["hsrs", "rsrs", "none", "nrs", "nrs_authors"]
+
+
+def paper_method(method: str) -> str:
+    """The paper's method a condition is compared with: NRS in the authors' form (``nrs_authors``,
+    ``shaping.variant=authors``) is compared with the paper's NRS row."""
+    return "nrs" if method == "nrs_authors" else method
 #: The eta of the paper's tables per domain: the paper's numbers are shown beside ours for jobs
 #: run with it (and for the base learner), or for jobs that declare a reproduction preset
 #: (``reproduces`` in their config), marked.
@@ -140,7 +146,8 @@ def find_jobs(paths: list[str | Path]) -> list[Job]:
             if np.isnan(curve).any():
                 raise ValueError(f"{d}: {name} is incomplete (a run lacks some {MEASURES[measure].unit}s)")
             sh = cfg["shaping"]
-            jobs.append(Job(d, cfg["env"]["name"], sh["name"], float(sh.get("eta", 0.0)), cfg, curve, goal, series,
+            method = "nrs_authors" if sh["name"] == "nrs" and sh.get("variant", "paper") == "authors" else sh["name"]
+            jobs.append(Job(d, cfg["env"]["name"], method, float(sh.get("eta", 0.0)), cfg, curve, goal, series,
                             measure))
     if not jobs:
         raise ValueError("no finished job (config.yaml + summary.json + episodes.csv or epochs.csv) under "
@@ -232,15 +239,16 @@ def build_report(jobs: list[Job]) -> dict:
             asym = curve[:, -w:].mean(1)
             ttt_by[label], asym_by[label] = ttt, asym
             method = js[0].method
-            paper_name = PAPER_METHOD_NAMES.get(env, {}).get(method)
+            paper_name = PAPER_METHOD_NAMES.get(env, {}).get(paper_method(method))
             declared = {j.cfg.get("reproduces") for j in js}
             reproduces = declared.pop() if len(declared) == 1 else None  # every pooled job declares the same
             paper_eta = None  # the paper's eta, where it differs from ours and the paper's numbers are shown
-            if method != "none" and not math.isclose(js[0].eta, PAPER_ETA.get(env, {}).get(method, math.nan)):
+            base = paper_method(method)
+            if method != "none" and not math.isclose(js[0].eta, PAPER_ETA.get(env, {}).get(base, math.nan)):
                 if reproduces is None:
                     paper_name = None  # not the paper's setting: no paper number to compare with
                 else:  # a declared reproduction (the authors' code values): the paper's numbers, marked
-                    paper_eta = PAPER_ETA.get(env, {}).get(method)
+                    paper_eta = PAPER_ETA.get(env, {}).get(base)
             dom["methods"][label] = {
                 "method": method, "eta": js[0].eta, "jobs": [str(j.path) for j in js], "runs": curve.shape[0],
                 "horizon": horizon, "unit": measure.unit, "reproduces": reproduces, "paper_eta": paper_eta,
