@@ -1,7 +1,9 @@
 """``python -m srs_torchrl.audit [overrides]``: is a shaping config policy invariant? Checked exactly.
 
 For a tabular env (four-rooms) the audit builds, for every subgoal series the config names, the
-MDP over (cell, subgoal node) that ``SubgoalShaping`` induces (``shaping.invariance.product_mdp``),
+MDP over (cell, abstract subgoal state) that ``SubgoalShaping`` induces (the node of an ordered
+or branching series, the set of subgoals achieved of a partial order: :func:`audit_series`
+takes any of them) (``shaping.invariance.product_mdp``),
 solves it by value iteration with and without the shaping term (same ``agent.gamma``,
 ``shaping.eta``, ``shaping.potential`` and ``shaping.terminal_potential``) and compares:
 
@@ -12,8 +14,9 @@ solves it by value iteration with and without the shaping term (same ``agent.gam
 - ``max_q_deviation``: ``max |Q_shaped + Phi - Q|`` over non-terminal product states (0 up to
   solver precision when the shaping is potential based for this episodic MDP: Ng et al. 1999,
   Grzes 2017);
-- ``v_start``, ``v_start_shaped``, ``v_start_diff``: the optimal values at the start state
-  (``Phi(start) = 0``: the counter starts at 0) and ``|V_shaped - V|`` there;
+- ``v_start``, ``v_start_shaped``, ``v_start_diff``: the optimal values at the start state's
+  product state (its history ``[s0]``: a subgoal at the start state counts there, so
+  ``Phi(start)`` is ``eta`` times that count, 0 otherwise) and ``|V_shaped - V|`` there;
 - ``start_value_loss``: ``V*(start) - V^pi(start)`` in the *unshaped* MDP, where ``pi`` is the
   greedy policy of the shaped one: what following the shaped optimum costs in true return.
 
@@ -70,7 +73,11 @@ def _one_series(series: SubgoalSeries, n: int) -> SubgoalSeries:
     idx = torch.nonzero(series.valid[n]).flatten()
     keep = torch.cat([torch.zeros(1, dtype=torch.long), idx + 1])
     succ = series.successors[n][keep][:, keep]
-    return SubgoalSeries(series.centres[n : n + 1, idx], succ.unsqueeze(0), series.labels[n : n + 1])
+    requires = None
+    if series.requires is not None:  # the predecessor bits, renumbered over the kept slots
+        bits = (series.requires[n, idx].unsqueeze(-1) >> idx) & 1  # [k, k]: kept j requires kept i
+        requires = (bits << torch.arange(idx.numel())).sum(-1).unsqueeze(0)
+    return SubgoalSeries(series.centres[n : n + 1, idx], succ.unsqueeze(0), series.labels[n : n + 1], requires)
 
 
 def _reachable(mdp: ProductMDP, start: int) -> torch.Tensor:
@@ -114,8 +121,7 @@ def audit_series(P, env_reward, terminal, start, series, eta, gamma, potential, 
     differ = live & ((Q0[rows, a1] < V0 - TIE_TOL) | (Q1[rows, a0] < V1 - TIE_TOL))
     top2 = Q0.topk(2, -1).values if Q0.shape[1] > 1 else Q0
     ties = live & ((top2[:, 0] - top2[:, -1]) <= TIE_TOL) if Q0.shape[1] > 1 else torch.zeros_like(live)
-    nodes = plain.num_nodes
-    x0 = start * nodes
+    x0 = int(plain.initial[start])  # the history [start]: a subgoal at the start counts there
     reach = _reachable(plain, x0)
     dev = (Q1 + shaped.potential.unsqueeze(-1) - Q0).abs()[live]
     V_pi = _evaluate(plain, a1, gamma)
@@ -126,7 +132,9 @@ def audit_series(P, env_reward, terminal, start, series, eta, gamma, potential, 
     return {
         "label": int(series.labels[0]),
         "subgoals": [int(round(v)) for v in series.centres[0, :, 0].tolist()],
-        "edges": None if chain else edges,
+        "order": "partial" if series.is_partial_order else ("total" if chain else "branching"),
+        "edges": None if chain and not series.is_partial_order else edges,
+        "abstract_states": int(plain.num_nodes),
         "product_states": int(Q0.shape[0]),
         "states_compared": int(live.sum()),
         "ties": int(ties.sum()),
@@ -213,7 +221,7 @@ def format_table(report: dict) -> str:
         for _, key, fmt in cols:
             v = r[key]
             if key == "subgoals":
-                v = "-".join(str(s) for s in v) + ("" if r["edges"] is None else f" {r['edges']}")
+                v = "-".join(str(s) for s in v) + ("" if r["edges"] is None else f" {r['order']} {r['edges']}")
             elif key == "states_differ":
                 v = f"{v}/{r['states_compared']}"
             row.append(fmt.format(v))

@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 
 def audit(tmp_path: Path, *args: str):
     job = tmp_path / "audit"
@@ -59,3 +61,29 @@ def test_no_shaping_is_trivially_invariant_and_pinball_is_refused(tmp_path):
     r, rep = audit(tmp_path / "pinball", "env=pinball")
     assert r.returncode == 2 and rep is None
     assert "not tabular" in r.stderr and "env=fourrooms" in r.stderr
+
+
+def test_the_audit_covers_a_partial_order_with_several_roots(tmp_path, monkeypatch):
+    """No subgoal file names a partial order (the CSVs are totally ordered), so the config's
+    series is replaced in-process: a DAG whose roots are the start cell 0 and the hallway 51, with
+    the hallway 88 after both. The audit solves the MDP over (cell, set achieved)."""
+    from hydra import compose, initialize_config_dir
+
+    import srs_torchrl.audit as audit_mod
+    from srs_torchrl.config import register_configs
+    from srs_torchrl.config_dir import CONF_DIR
+    from srs_torchrl.shaping import SubgoalSeries
+
+    register_configs()
+    dag = SubgoalSeries.partial_order([[0], [51], [88]], edges=[(0, 2), (1, 2)], label=7)
+    monkeypatch.setattr(audit_mod, "build_series", lambda cfg, env: (dag, {}))
+    with initialize_config_dir(CONF_DIR, version_base="1.3"):
+        cfg = compose("config", overrides=[f"output_dir={tmp_path}", "shaping.eta=10"])
+    rep = audit_mod.audit(cfg)
+    assert rep["verdict"].startswith("INVARIANT:"), rep["verdict"]
+    assert rep["invariant"] is True and rep["q_shifted_by_phi"] is True and rep["max_q_deviation"] < 1e-8
+    (row,) = rep["series"]
+    assert row["label"] == 7 and row["order"] == "partial" and row["edges"] == [[0, 2], [1, 2]]
+    assert row["abstract_states"] == 5  # {}, {0}, {1}, {0, 1}, {0, 1, 2}
+    assert row["v_start_shaped"] == pytest.approx(row["v_start"] - 10.0, abs=1e-8)  # the start cell counts
+    assert "0-51-88 partial [[0, 2], [1, 2]]" in audit_mod.format_table(rep)

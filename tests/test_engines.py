@@ -48,6 +48,31 @@ def test_fused_and_collector_write_byte_identical_episodes(tmp_path, method):
         assert any(r[7] != "0" for r in rows)
 
 
+@pytest.mark.parametrize("method", ["hsrs", "nrs"])
+def test_identical_with_a_subgoal_at_the_start_state(tmp_path, method):
+    """Issue 15, part 4: the series [0, 1] starts at the start state 0. Both engines credit
+    subgoal 0 at every reset (so every episode logs at least one subgoal) and start Phi there."""
+    sg = tmp_path / "start.csv"
+    sg.write_text("series,order,state\n1,1,0\n1,2,1\n")
+    overrides = [*NEAR, f"shaping={method}", f"shaping.subgoals={sg}"]
+    fused = episodes_csv(tmp_path, "fused", *overrides, "engine=fused")
+    assert fused == episodes_csv(tmp_path, "collector", *overrides, "engine=collector")
+    rows = [r.split(",") for r in fused.decode().splitlines()[1:]]
+    assert len(rows) == 3 * 12 and all(int(r[7]) >= 1 for r in rows)
+    assert any(r[7] == "2" for r in rows)  # subgoal 1 counts when reached
+
+
+def test_pinball_identical_with_a_subgoal_at_the_start(tmp_path):
+    sg = tmp_path / "start.csv"  # the ball starts at (0.2, 0.9): subgoal 1 is achieved at every reset
+    sg.write_text("series,order,x,y,radius\n1,1,0.2,0.9,0.04\n1,2,0.5,0.5,0.1\n")
+    common = ["env=pinball", "runs=2", "episodes=3", "shaping=hsrs", f"shaping.subgoals={sg}", "env.map=empty",
+              "env.max_steps=1500"]
+    fused = episodes_csv(tmp_path, "fused", *common, "engine=fused")
+    assert fused == episodes_csv(tmp_path, "collector", *common, "engine=collector")
+    rows = [r.split(",") for r in fused.decode().splitlines()[1:]]
+    assert len(rows) == 2 * 3 and all(int(r[7]) >= 1 for r in rows)
+
+
 def test_identical_with_slip_off_and_the_expected_target(tmp_path):
     overrides = [*NEAR, "env.slip=0", "agent.target=expected", "agent.lr=0.25", "shaping.eta=0.1"]
     assert episodes_csv(tmp_path, "f", *overrides, "engine=fused") == episodes_csv(tmp_path, "c", *overrides,

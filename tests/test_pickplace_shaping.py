@@ -145,6 +145,28 @@ def test_learned_potential_inside_the_transform():
     assert nxt["reward"].flatten().tolist() == pytest.approx([expected, expected])
 
 
+def test_learned_potential_with_a_subgoal_at_the_start_state():
+    """Issue 15, part 4: series [0, 1] on four-rooms (start state 0). The reset credits subgoal 0
+    (node 1, Phi = eta * V(1)), and the first segment starts from node 1, so its update goes to
+    V(1), not V(0); on a partial reset too."""
+    series = SubgoalSeries.ordered([[0, 1]])
+    pot = LearnedPotential(eta=1.0, num_nodes=3, groups=1, lr=0.5, init=-1.0)
+    env = TransformedEnv(FourRoomsEnv(batch_size=[1], slip=0.0), SubgoalShaping(series, potential=pot, gamma=0.9))
+    td = env.reset()
+    assert td["subgoal_node"].item() == 1 and td["subgoal_potential"].item() == -1.0
+    td["action"] = torch.tensor([1])  # right, to state 1: subgoal 1, segment 1 -> 2 with reward 0
+    nxt = env.step(td)["next"]
+    assert nxt["subgoal_node"].item() == 2
+    assert pot.values.tolist() == [[-1.0, pytest.approx(-1.0 + 0.5 * (0.9 * -1.0 + 1.0)), -1.0]]
+    nxt["_reset"] = torch.tensor([[True]])
+    td = env.reset(nxt)
+    assert td["subgoal_node"].item() == 1
+    v1 = pot.values[0, 1].item()
+    td["action"] = torch.tensor([1])  # the same segment 1 -> 2 again
+    env.step(td)
+    assert pot.values.tolist() == [[-1.0, pytest.approx(v1 + 0.5 * (0.9 * -1.0 - v1)), -1.0]]
+
+
 def test_learned_potential_rejects_bad_arguments():
     for kwargs in ({"num_nodes": 1}, {"num_nodes": 3, "lr": 0.0}, {"num_nodes": 3, "groups": 0},
                    {"num_nodes": 3, "init": math.inf}):

@@ -217,13 +217,90 @@ def test_per_env_series():
     assert nxt["subgoal_count"].flatten().tolist() == [1, 0]
 
 
-def test_partial_order_counts_subgoals_on_the_path():
-    # 0 -> {A or B} -> C: A = 10 (down), B = 1 (right), C = 11.
-    series = SubgoalSeries.partial_order([[10], [1], [11]], edges=[(0, 2), (1, 2)])
+def test_branching_series_follows_one_path():
+    # SubgoalSeries.branching: the old partial_order. 0 -> {A or B} -> C: A = 10 (down), B = 1 (right), C = 11.
+    series = SubgoalSeries.branching([[10], [1], [11]], edges=[(0, 2), (1, 2)])
     env = TransformedEnv(base_env(), make_transform(eta=1.0, gamma=1.0, series=series))
     steps = deterministic_path(env, [RIGHT, DOWN])  # 0 -> 1 (B) -> 11 (C)
     assert [s["subgoal_count"].item() for s in steps] == [1, 2]
     assert [s["subgoal_node"].item() for s in steps] == [2, 3]
+    # After A, only A's successor C can count: B is never credited, and C counts after A alone.
+    steps = deterministic_path(env, [DOWN, RIGHT, UP, DOWN])  # 0 -> 10 (A) -> 11 (C) -> 1 (B) -> 11
+    assert [s["subgoal_count"].item() for s in steps] == [1, 2, 2, 2]
+
+
+def test_partial_order_counts_a_subgoal_once_all_its_predecessors_are_achieved():
+    """Issue 15, part 5: edges A -> C and B -> C, visiting A, B, C (a valid order) gives counts
+    [1, 2, 3] (it gave [1, 1, 2] when the abstract state was the last subgoal achieved)."""
+    eta, gamma = 0.5, 0.9
+    series = SubgoalSeries.partial_order([[10], [11], [12]], edges=[(0, 2), (1, 2)])  # A, B, C
+    env = TransformedEnv(base_env(), make_transform(eta=eta, gamma=gamma, series=series))
+    steps = deterministic_path(env, [DOWN, RIGHT, RIGHT])  # 0 -> 10 (A) -> 11 (B) -> 12 (C)
+    assert [s["subgoal_count"].item() for s in steps] == [1, 2, 3]
+    assert [s["subgoal_node"].item() for s in steps] == [0b001, 0b011, 0b111]  # the set achieved
+    assert [s["subgoal_potential"].item() for s in steps] == pytest.approx([0.5, 1.0, 1.5])
+    F = [s["reward"].item() - s["env_reward"].item() for s in steps]
+    assert F == pytest.approx([gamma * 0.5, gamma * 1.0 - 0.5, gamma * 1.5 - 1.0])
+    # C before both its predecessors does not count; it does once A and B are achieved.
+    series = SubgoalSeries.partial_order([[10], [1], [11]], edges=[(0, 2), (1, 2)])
+    env = TransformedEnv(base_env(), make_transform(eta=1.0, gamma=1.0, series=series))
+    steps = deterministic_path(env, [DOWN, RIGHT, UP, DOWN])  # 0 -> 10 (A) -> 11 (C) -> 1 (B) -> 11 (C)
+    assert [s["subgoal_count"].item() for s in steps] == [1, 1, 2, 3]
+    # B then A: the roots count in either order.
+    steps = deterministic_path(env, [RIGHT, LEFT, DOWN, RIGHT])  # 0 -> 1 (B) -> 0 -> 10 (A) -> 11 (C)
+    assert [s["subgoal_count"].item() for s in steps] == [1, 1, 2, 3]
+
+
+def test_partial_order_node_spec_and_refusals():
+    series = SubgoalSeries.partial_order([[10], [11], [12]], edges=[(0, 2), (1, 2)])
+    env = TransformedEnv(base_env(2), Compose(StepCounter(20), make_transform(series=series)))
+    assert env.observation_spec["subgoal_node"].space.high.flatten().tolist() == [7, 7]  # the set {A, B, C}
+    assert env.observation_spec["subgoal_count"].space.high.flatten().tolist() == [3, 3]
+    check_env_specs(env)
+    ordered = TransformedEnv(base_env(), make_transform(series=SubgoalSeries.ordered([[10, 11, 12]])))
+    assert ordered.observation_spec["subgoal_node"].space.high.flatten().tolist() == [3]
+    from srs_torchrl.shaping import LearnedPotential
+
+    with pytest.raises(ValueError, match="partial order"):
+        SubgoalShaping(series, potential=LearnedPotential(1.0, num_nodes=4))
+    with pytest.raises(ValueError, match="requires"):
+        SubgoalSeries(series.centres, series.successors, series.labels, torch.tensor([[1, 0, 0]]))
+
+
+def test_a_subgoal_at_the_start_state_counts_at_reset():
+    """Issue 15, part 4: series [0, 1] on four-rooms (start state 0). Subgoal 0 is credited by
+    the reset (h0 = [s0]), subgoal 1 counts when reached, and the first step's shaping is
+    gamma * Phi(h1) - Phi(h0); on full and partial resets alike."""
+    eta, gamma = 0.5, 0.9
+    series = SubgoalSeries.ordered([[0, 1]])
+    env = TransformedEnv(base_env(2), Compose(StepCounter(100), make_transform(eta, gamma, series=series)))
+    td = env.reset()
+    assert td["subgoal_count"].flatten().tolist() == [1, 1]
+    assert td["subgoal_node"].flatten().tolist() == [1, 1]
+    assert td["subgoal_potential"].flatten().tolist() == [eta, eta]
+    td["action"] = torch.tensor([RIGHT, DOWN])  # env 0 reaches subgoal 1 (state 1), env 1 goes to 10
+    out = env.step(td)["next"]
+    assert out["subgoal_count"].flatten().tolist() == [2, 1]
+    F = (out["reward"] - out["env_reward"]).flatten().tolist()
+    assert F == pytest.approx([gamma * 2 * eta - eta, gamma * eta - eta])
+    out["_reset"] = torch.tensor([[True], [False]])  # a partial reset: env 0 back to the start
+    again = env.reset(out)
+    assert again["subgoal_count"].flatten().tolist() == [1, 1]
+    assert again["subgoal_potential"].flatten().tolist() == [eta, eta]
+    # The naive potential: Phi(h0) = eta on a subgoal start state, so leaving it takes eta back.
+    naive = TransformedEnv(base_env(), SubgoalShaping(series, potential=NaivePotential(eta), gamma=gamma))
+    td = naive.reset()
+    assert td["subgoal_potential"].item() == eta
+    td["action"] = torch.tensor([DOWN])
+    out = naive.step(td)["next"]
+    assert out["reward"].item() - out["env_reward"].item() == pytest.approx(-eta)
+    # One subgoal per step at the reset too: a partial order with two roots at the start counts one.
+    dag = SubgoalSeries.partial_order([[0], [0], [1]], edges=[(0, 2)])
+    env = TransformedEnv(base_env(), make_transform(eta, gamma, series=dag))
+    td = env.reset()
+    assert (td["subgoal_count"].item(), td["subgoal_node"].item()) == (1, 0b001)
+    td["action"] = torch.tensor([UP])  # a wall: stays at 0, the second root counts now
+    assert env.step(td)["next", "subgoal_count"].item() == 2
 
 
 def test_partial_order_rejects_cycles():

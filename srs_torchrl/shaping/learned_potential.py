@@ -9,8 +9,9 @@ one-hot input of ``K + 1`` values is such a table with shared initialisation, an
 its exact, cheap form. ``Phi(h) = eta * V(z(h))``.
 
 The update is semi-Markov TD(0) over segments (Bradtke & Duff 1995; Sutton, Precup & Singh
-1999): a segment starts when the episode starts or a subgoal is achieved, and ends when the
-next subgoal is achieved or the episode ends. With ``G = sum_{i<tau} gamma^i r_i`` the
+1999): a segment starts when the episode starts (at the node of the reset state, which may
+already achieve a subgoal) or a subgoal is achieved, and ends when the next subgoal is achieved
+or the episode ends. With ``G = sum_{i<tau} gamma^i r_i`` the
 discounted env reward over the segment's ``tau`` steps and ``z'`` the abstract state at its end,
 
     V(z) <- V(z) + lr * (G + gamma^tau * V(z') * [not terminated] - V(z))
@@ -72,7 +73,8 @@ class LearnedPotential(Potential):
         self.num_nodes, self.groups, self.lr = int(num_nodes), int(groups), float(lr)
         self.register_buffer("values", torch.full((groups, num_nodes), float(init)))
         # Per-env segment state, sized on the first step: discounted return so far, the discount
-        # of the next reward, and the abstract state the segment started from.
+        # of the next reward, and the abstract state the segment started from (-1: opened by a
+        # reset, it starts from the node of the next step, that of the reset state).
         self.register_buffer("seg_return", torch.zeros(0))
         self.register_buffer("seg_discount", torch.zeros(0))
         self.register_buffer("seg_start", torch.zeros(0, dtype=torch.long))
@@ -95,7 +97,7 @@ class LearnedPotential(Potential):
         if self.seg_return.numel() != n:
             self.seg_return = torch.zeros(n, device=device)
             self.seg_discount = torch.ones(n, device=device)
-            self.seg_start = torch.zeros(n, dtype=torch.long, device=device)
+            self.seg_start = torch.full((n,), -1, dtype=torch.long, device=device)
 
     def reset_segments(self, reset: torch.Tensor | None) -> None:
         """Drops the open segments of the envs being reset (all envs when ``reset`` is None)."""
@@ -107,7 +109,7 @@ class LearnedPotential(Potential):
         mask = reset.reshape(-1)
         self.seg_return = torch.where(mask, 0.0, self.seg_return)
         self.seg_discount = torch.where(mask, 1.0, self.seg_discount)
-        self.seg_start = torch.where(mask, 0, self.seg_start)
+        self.seg_start = torch.where(mask, -1, self.seg_start)
 
     @torch.no_grad()
     def observe(self, reward, node, next_node, terminated, done, gamma: float) -> None:
@@ -117,6 +119,9 @@ class LearnedPotential(Potential):
         n = r.numel()
         self._ensure(n, r.device)
         next_node = next_node.reshape(-1).long()
+        # A segment opened by a reset starts at the reset state's node (not 0 where the start
+        # state achieves a subgoal): the node before this step.
+        self.seg_start = torch.where(self.seg_start < 0, node.reshape(-1).long(), self.seg_start)
         terminated, done = terminated.reshape(-1).bool(), done.reshape(-1).bool()
         self.seg_return = self.seg_return + self.seg_discount * r
         self.seg_discount = self.seg_discount * gamma
@@ -133,7 +138,7 @@ class LearnedPotential(Potential):
             self.updates += int(end.sum())
             self.seg_return = torch.where(end, 0.0, self.seg_return)
             self.seg_discount = torch.where(end, 1.0, self.seg_discount)
-            self.seg_start = torch.where(end, torch.where(done, 0, next_node), self.seg_start)
+            self.seg_start = torch.where(end, torch.where(done, -1, next_node), self.seg_start)
 
     def bounds(self, reward_range: tuple[float, float], gamma: float) -> tuple[float, float]:
         """The range of ``Phi`` when rewards lie in ``reward_range`` (values are convex

@@ -8,6 +8,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs.transforms import Transform
 
 from srs_torchrl.shaping.achievers import Achiever, ExactAchiever
+from srs_torchrl.shaping.learned_potential import LearnedPotential
 from srs_torchrl.shaping.potentials import CounterPotential, Potential
 from srs_torchrl.shaping.series import SubgoalSeries
 
@@ -18,34 +19,61 @@ __all__ = ["SubgoalShaping", "TERMINAL_POTENTIALS", "advance_subgoals", "shaping
 TERMINAL_POTENTIALS = ("zero", "authors")
 
 
-def advance_subgoals(hits: torch.Tensor, node: torch.Tensor, count: torch.Tensor, successors: torch.Tensor):
+def advance_subgoals(hits: torch.Tensor, node: torch.Tensor, count: torch.Tensor, successors: torch.Tensor,
+                     requires: torch.Tensor | None = None):
     """One step of the subgoal bookkeeping, a pure function of flat tensors.
+
+    The one implementation of the rule of every kind of :class:`SubgoalSeries`:
+
+    - a path (``requires`` None: ordered or branching series): ``node`` is the last subgoal
+      achieved (0 for none); an achieved successor of ``node`` in ``successors`` counts;
+    - a partial order (``requires`` given): ``node`` is the int64 bitmask of the subgoals
+      achieved; an achieved subgoal counts when it is not in ``node`` and all its
+      predecessors (``requires``) are.
+
+    At most one subgoal counts per step: the lowest index among those that may count. At a
+    reset, ``SubgoalShaping`` applies this once from the empty history (``node = count = 0``)
+    with the reset observation, so a subgoal achieved by the start state counts there (and a
+    second subgoal at the same state counts on the next step that achieves it).
 
     Args:
         hits: ``[n, K]`` bool, which (real) subgoals the new observation achieves.
-        node: ``[n]`` the abstract state (last subgoal achieved, 0 for none).
-        count: ``[n]`` subgoals achieved in order so far.
+        node: ``[n]`` the abstract state (see above).
+        count: ``[n]`` subgoals achieved so far.
         successors: ``[n or 1, K + 1, K + 1]`` the series' graph (:class:`SubgoalSeries`).
+        requires: ``[n or 1, K]`` int64 predecessor bitmasks of a partial order, or None.
 
     Returns:
-        ``(new_node, new_count, on_subgoal)``: a successor of ``node`` that is achieved
-        advances both (at most one per step: the lowest index wins); ``on_subgoal`` says
-        whether any subgoal is achieved, order ignored (the naive potential's input).
-        ``SubgoalShaping`` and the fused engine both call this.
+        ``(new_node, new_count, on_subgoal)``: a subgoal that counts advances both;
+        ``on_subgoal`` says whether any subgoal is achieved, order ignored (the naive
+        potential's input). ``SubgoalShaping`` and the fused engine both call this.
 
     Examples:
         >>> succ = SubgoalSeries.ordered([[25, 62]]).successors
         >>> advance_subgoals(torch.tensor([[True, False]]), torch.tensor([0]), torch.tensor([0]), succ)
         (tensor([1]), tensor([1]), tensor([True]))
+        >>> dag = SubgoalSeries.partial_order([[10], [1], [11]], edges=[(0, 2), (1, 2)])
+        >>> advance_subgoals(torch.tensor([[False, True, False]]), torch.tensor([1]), torch.tensor([1]),
+        ...                  dag.successors, dag.requires)  # B after A: the set {A, B}
+        (tensor([3]), tensor([2]), tensor([True]))
     """
-    if successors.shape[0] == 1:
-        succ = successors[0][node]
-    else:
-        succ = successors[torch.arange(node.shape[0], device=node.device), node]
-    cand = succ[:, 1:] & hits
+    if requires is None:
+        if successors.shape[0] == 1:
+            succ = successors[0][node]
+        else:
+            succ = successors[torch.arange(node.shape[0], device=node.device), node]
+        cand = succ[:, 1:] & hits
+        advance = cand.any(-1)
+        # The first achieved successor (lowest index) wins; argmax on bool-as-int picks it.
+        new_node = torch.where(advance, cand.to(torch.uint8).argmax(-1) + 1, node)
+        return new_node, count + advance.to(count.dtype), hits.any(-1)
+    bits = 1 << torch.arange(hits.shape[-1], device=node.device, dtype=torch.int64)  # [K]
+    achieved = node.unsqueeze(-1) & bits  # [n, K]: the bit of each achieved subgoal, else 0
+    ready = (node.unsqueeze(-1) & requires) == requires  # all predecessors achieved
+    cand = hits & ready & (achieved == 0)
     advance = cand.any(-1)
-    # The first achieved successor (lowest index) wins; argmax on bool-as-int picks it.
-    new_node = torch.where(advance, cand.to(torch.uint8).argmax(-1) + 1, node)
+    first = bits[cand.to(torch.uint8).argmax(-1)]
+    new_node = torch.where(advance, node | first, node)
     return new_node, count + advance.to(count.dtype), hits.any(-1)
 
 
@@ -66,15 +94,22 @@ class SubgoalShaping(Transform):
     """Adds ``gamma * Phi(h') - Phi(h)`` to the reward, with ``Phi`` over the subgoal history.
 
     The transform keeps, per env, the abstract state of the subgoal series (``subgoal_node``:
-    the last subgoal achieved, 0 for none) and the number of subgoals achieved in order
-    (``subgoal_count``); a step whose next observation achieves a successor of the current node
-    advances both (at most one subgoal per step). The potential ``Phi`` is a
+    the last subgoal achieved, 0 for none, on an ordered or branching series; the bitmask of
+    the subgoals achieved on a partial order) and the number of subgoals achieved in order
+    (``subgoal_count``); a step whose next observation achieves a subgoal that may count next
+    advances both (at most one subgoal per step; :func:`advance_subgoals`). The potential ``Phi`` is a
     :class:`~srs_torchrl.shaping.potentials.Potential` of them (``counter``: ``eta * count``;
     ``naive``: ``eta`` on subgoal states; ``learned``: ``eta * V(node)``, trained online through
     ``Potential.observe`` with the env reward of every step). The env's own reward is kept
     under ``env_reward_key`` and ``reward_key`` receives the shaped reward. On termination the
     potential of the next state is 0 by default (``terminal_potential="zero"``); a truncation
-    keeps it, so learners bootstrap through time limits. All entries are reset to 0 on full and partial resets.
+    keeps it, so learners bootstrap through time limits.
+
+    On full and partial resets the entries restart from the history ``h0 = [s0]`` of the reset
+    observation (:meth:`initial_state`): the bookkeeping advances once from the empty history,
+    so a subgoal achieved by the start state counts at the reset, and ``Phi(h0)`` is the
+    potential of that history (``eta`` times the count for the counter). The first step's
+    shaping is ``gamma * Phi(h1) - Phi(h0)`` as every other step's.
 
     Args:
         series: the subgoal series, one per env (``num_series == env batch numel``) or one for
@@ -89,6 +124,9 @@ class SubgoalShaping(Transform):
         count_key, node_key, potential_key: the entries this transform maintains.
         terminated_key: the termination entry (truncation is not termination).
         done_key: the done entry (ends an episode: a learned potential closes its segment).
+
+    A learned potential (a table over nodes ``0..K``) takes ordered or branching series; a
+    partial order (``2**K`` abstract states) is refused.
 
     Examples:
         >>> from torchrl.envs import TransformedEnv, StepCounter
@@ -146,6 +184,14 @@ class SubgoalShaping(Transform):
         self.register_buffer("successors", series.successors.clone())
         self.register_buffer("valid", series.valid.clone())
         self.register_buffer("labels", series.labels.clone())
+        # None for ordered and branching series (no buffer: their state dicts are as before).
+        self.register_buffer("requires", None if series.requires is None else series.requires.clone())
+        self.max_node = series.max_node
+        if series.is_partial_order and isinstance(self.potential, LearnedPotential):
+            raise ValueError(
+                "potential='learned' is a table over the nodes 0..K of an ordered (or branching) series; a partial "
+                "order's abstract state is the set of subgoals achieved (2**K values): use the counter or naive "
+                "potential, or SubgoalSeries.branching")
 
     # -- bookkeeping -----------------------------------------------------------------------
     @property
@@ -172,18 +218,37 @@ class SubgoalShaping(Transform):
         """New node, count and on-subgoal flag after observing ``obs``; all flat ``[n]``."""
         flat_obs = self._flat(obs, batch)
         hits = self.achiever(flat_obs, self.centres) & self.valid  # [n, K]
-        return advance_subgoals(hits, node.reshape(-1), count.reshape(-1), self.successors)
+        return advance_subgoals(hits, node.reshape(-1), count.reshape(-1), self.successors, self.requires)
+
+    def initial_state(self, obs: torch.Tensor, batch: torch.Size):
+        """Node, count and ``Phi`` of the history ``h0 = [obs]`` of a reset, each ``[*batch, 1]``.
+
+        The bookkeeping advances once from the empty history (node and count 0) with the reset
+        observation (so at most one subgoal counts at a reset, as on a step); ``Phi`` is the
+        potential of the result (``advanced``: whether that subgoal counted). ``_reset`` and the
+        fused engines call this.
+
+        Examples:
+            >>> t = SubgoalShaping(SubgoalSeries.ordered([[0, 1]]), potential=CounterPotential(0.5))
+            >>> node, count, phi = t.initial_state(torch.tensor([0, 5]), torch.Size([2]))
+            >>> node.flatten().tolist(), count.flatten().tolist(), phi.flatten().tolist()  # state 0 is subgoal 0
+            ([1, 0], [1, 0], [0.5, 0.0])
+        """
+        shape = self._state_shape(batch)
+        zeros = torch.zeros(batch.numel(), dtype=torch.long, device=obs.device)
+        node, count, on_subgoal = self._advance(obs, zeros, zeros, batch)
+        node, count, on_subgoal = node.reshape(shape), count.reshape(shape), on_subgoal.reshape(shape)
+        phi = self.potential(count, node, on_subgoal, count != 0).reshape(shape).to(torch.float32)
+        return node, count, phi
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         shape = self._state_shape(tensordict_reset.batch_size)
         reset = tensordict.get(self.reset_key, default=None) if tensordict is not None else None
-        device = tensordict_reset.device or self.centres.device
-        zeros = torch.zeros(shape, dtype=torch.long, device=device)
-        # Phi of a fresh history: 0 for the counter and naive potentials, eta * V(0) for a learned one.
-        no = torch.zeros(shape, dtype=torch.bool, device=device)
-        phi0 = self.potential(zeros, zeros, no, no).reshape(shape)
-        for key, dtype, init in ((self.count_key, torch.long, zeros), (self.node_key, torch.long, zeros),
-                                 (self.potential_key, torch.float32, phi0.to(torch.float32))):
+        # h0 = [s0]: the reset observation may achieve a subgoal (computed for every env, kept
+        # only where an env is reset).
+        node0, count0, phi0 = self.initial_state(tensordict_reset.get(self.in_key), tensordict_reset.batch_size)
+        for key, dtype, init in ((self.count_key, torch.long, count0), (self.node_key, torch.long, node0),
+                                 (self.potential_key, torch.float32, phi0)):
             value = None if tensordict is None else tensordict.get(key, default=None)
             if value is None or reset is None:
                 value = init.to(dtype)
@@ -232,7 +297,8 @@ class SubgoalShaping(Transform):
         return Composite(
             {
                 self.count_key: Bounded(0, k, shape=shape, dtype=torch.int64, device=device),
-                self.node_key: Bounded(0, k, shape=shape, dtype=torch.int64, device=device),
+                # K for a path, 2**K - 1 (every subgoal achieved) for a partial order's bitmask.
+                self.node_key: Bounded(0, self.max_node, shape=shape, dtype=torch.int64, device=device),
                 self.potential_key: Unbounded(shape=shape, dtype=torch.float32, device=device),
             },
             shape=batch,

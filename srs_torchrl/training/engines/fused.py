@@ -24,8 +24,10 @@ class FusedEngine(OnPolicyEngine):
     whole batch (as the Collector engine draws them) and indexed with ``idx``.
 
     Subclasses list their loop tensors in ``STATE`` and implement ``_start()`` (the first
-    state, before any step) and ``_iterate()``; they call :meth:`shape` for the shaping and
-    :meth:`end_episodes` when some episode ended.
+    state, before any step), ``_start_observation()`` (the observation of the reset state) and
+    ``_iterate()``; they call :meth:`shape` for the shaping and :meth:`end_episodes` when some
+    episode ended. An episode's shaping state starts from the history of the reset state
+    (``SubgoalShaping.initial_state``, computed once per job: every episode starts there).
     """
 
     #: Loop tensors common to every fused engine (a subclass adds its own).
@@ -43,11 +45,13 @@ class FusedEngine(OnPolicyEngine):
         self.node = torch.zeros(n, dtype=torch.long)
         self.count = torch.zeros(n, dtype=torch.long)
         self.phi = torch.zeros(n, dtype=torch.float32)
-        self.centres = self.valid = self.successors = None
-        if self.shaping is not None:  # Phi of a fresh history (0 for the counter and naive potentials)
-            no = torch.zeros(n, dtype=torch.bool)
-            self.phi0 = self.shaping.potential(self.count, self.node, no, no).float()
-            self.phi = self.phi0.clone()
+        self.centres = self.valid = self.successors = self.requires = None
+        if self.shaping is not None:
+            # The history h0 = [s0] of the reset state, as SubgoalShaping._reset computes it: a
+            # subgoal at the start state counts there, and Phi(h0) is its potential.
+            node0, count0, phi0 = self.shaping.initial_state(self._start_observation(), torch.Size([n]))
+            self.node0, self.count0, self.phi0 = node0.reshape(n), count0.reshape(n), phi0.reshape(n)
+            self.node, self.count, self.phi = self.node0.clone(), self.count0.clone(), self.phi0.clone()
             self._rows()
         self.steps = torch.zeros(n, dtype=torch.long)
         self.ep_ret = torch.zeros(n, dtype=torch.float32)
@@ -58,14 +62,21 @@ class FusedEngine(OnPolicyEngine):
     def _start(self, fresh: bool) -> None:
         raise NotImplementedError
 
+    def _start_observation(self) -> torch.Tensor:
+        """``[n_envs, ...]`` the observation of the reset state (what the shaping reads at a reset)."""
+        raise NotImplementedError
+
     def _rows(self):
         """The shaping's per-env tensors for the runs in the batch."""
         sh, idx = self.shaping, self.idx
         self.centres = sh.centres[idx] if sh.centres.shape[0] > 1 else sh.centres
         self.valid = sh.valid[idx] if sh.valid.shape[0] > 1 else sh.valid
         self.successors = sh.successors[idx] if sh.successors.shape[0] > 1 else sh.successors
+        # A partial order's predecessor bitmasks (None for ordered and branching series); read by
+        # shape() from self, as it changes only with the rows.
+        self.requires = None if sh.requires is None else (sh.requires[idx] if sh.requires.shape[0] > 1 else sh.requires)
         self.achiever = sh.achiever.rows(idx)
-        self.phi0_rows = self.phi0[idx]
+        self.node0_rows, self.count0_rows, self.phi0_rows = self.node0[idx], self.count0[idx], self.phi0[idx]
 
     def engine_state(self) -> dict:
         return {"loop": {k: getattr(self, k).clone() for k in self.STATE}, **self.extra_state_dict()}
@@ -87,15 +98,16 @@ class FusedEngine(OnPolicyEngine):
             return node, count, phi, reward
         sh = self.shaping
         hits = self.achiever(obs.reshape(obs.shape[0], -1), centres) & valid
-        node, new_count, on_subgoal = advance_subgoals(hits, node, count, successors)
+        node, new_count, on_subgoal = advance_subgoals(hits, node, count, successors, self.requires)
         phi_next = sh.potential(new_count, node, on_subgoal, new_count != count).to(torch.float32)
         count = new_count
         shaped = reward + shaping_term(phi, phi_next, terminated, sh.gamma, sh.terminal_potential).to(reward.dtype)
         return node, count, phi_next, shaped
 
     def end_episodes(self, done, terminated, steps, ep_ret, ep_env_ret, node, count, phi_next) -> bool:
-        """Logs the episodes that ended, resets their runs' counters, drops the runs that have
-        their budget; True when no run is left. The subclass has set its own next state."""
+        """Logs the episodes that ended, resets their runs' counters (to the values of the
+        start state's history), drops the runs that have their budget; True when no run is
+        left. The subclass has set its own next state."""
         idx = self.idx
         subgoals = count if self.shaping is not None else torch.zeros_like(steps)
         self.episode_log.add(idx[done], self.episodes_done[done] + 1, steps[done], terminated[done], ep_env_ret[done],
@@ -105,8 +117,13 @@ class FusedEngine(OnPolicyEngine):
         self.steps = torch.where(done, zero, steps)
         self.ep_ret = torch.where(done, 0.0, ep_ret)
         self.ep_env_ret = torch.where(done, 0.0, ep_env_ret)
-        self.node, self.count = torch.where(done, zero, node), torch.where(done, zero, count)
-        self.phi = torch.where(done, self.phi0_rows, phi_next) if self.shaping is not None else phi_next
+        if self.shaping is not None:
+            self.node = torch.where(done, self.node0_rows, node)
+            self.count = torch.where(done, self.count0_rows, count)
+            self.phi = torch.where(done, self.phi0_rows, phi_next)
+        else:
+            self.node, self.count = torch.where(done, zero, node), torch.where(done, zero, count)
+            self.phi = phi_next
         self.episodes_done = self.episodes_done + done.long()
         keep = self.episodes_done < self.episodes
         if bool(keep.all()):

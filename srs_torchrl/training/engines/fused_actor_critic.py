@@ -85,6 +85,9 @@ class FusedActorCriticEngine(FusedEngine):
             u = torch.rand(n, self.base.n_actions)
             self.a = gumbel_max(linear_values(self.features, self.theta.detach()), u)
 
+    def _start_observation(self) -> torch.Tensor:
+        return self.start_state.expand(self.n_envs, 4)
+
     def extra_state_dict(self) -> dict:
         return {"env_rng": self.base.rng.get_state()}
 

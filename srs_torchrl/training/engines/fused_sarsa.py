@@ -91,6 +91,9 @@ class FusedSARSAEngine(FusedEngine):
         u = torch.rand(self.n_envs, self.base.n_actions) if fresh else None
         self.a = None if u is None else gumbel_max(self.qtable.table.detach()[self.idx, self.s] / self.temperature, u)
 
+    def _start_observation(self) -> torch.Tensor:
+        return torch.full((self.n_envs,), self.base.start, dtype=torch.long)
+
     def extra_state_dict(self) -> dict:
         return {"env_rng": self.base.rng.get_state()}
 
