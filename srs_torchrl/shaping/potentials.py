@@ -18,10 +18,11 @@ NAIVE_VARIANTS = ("paper", "authors")
 class Potential(nn.Module):
     """Base class. ``forward(count, node, on_subgoal, advanced=None) -> phi``, all ``[..., 1]``.
 
-    ``count`` is the number of subgoals achieved in order so far, ``node`` the abstract state
-    (last subgoal achieved, 0 for none), ``on_subgoal`` whether the current state achieves any
-    subgoal of the series (order ignored), ``advanced`` whether the step into this state
-    achieved a new subgoal (False at a reset).
+    ``count`` is the number of subgoals achieved in order so far (a subgoal achieved by the
+    reset state counts at the reset), ``node`` the abstract state (a path: the last subgoal
+    achieved, 0 for none; a partial order: the bitmask of the achieved set), ``on_subgoal``
+    whether the current state achieves any subgoal of the series (order ignored), ``advanced``
+    whether the step into this state (or, at a reset, the reset state) counted a new subgoal.
     """
 
     #: False for a potential that changes while the agent learns (the learned one): shaping
@@ -47,7 +48,7 @@ class Potential(nn.Module):
 
 
 class CounterPotential(Potential):
-    """SRS: ``Phi(h) = eta * c(h)``, ``c`` = subgoals achieved in order (depth in a DAG).
+    """SRS: ``Phi(h) = eta * c(h)``, ``c`` = subgoals achieved in order (a partial order: the size of the achieved set).
 
     Examples:
         >>> CounterPotential(0.5)(torch.tensor([[2]]), torch.tensor([[2]]), torch.tensor([[False]]))
