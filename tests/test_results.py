@@ -1,0 +1,84 @@
+"""The committed results (docs/results/) are what the code computes from the committed job summaries.
+
+Each results folder holds the report's tables (``time_to_threshold.csv``, ``asymptotic.csv``) and,
+under ``jobs/``, every job's ``summary.json`` and ``config.yaml``. The summaries are written by the
+trainer (``srs_torchrl.metrics.summarize_runs``) and the tables by the report from the jobs'
+``episodes.csv`` (its own reader and time-to-threshold code), so recomputing every table cell from
+the summaries' per-run values checks both paths against each other, and that no table drifted
+from the jobs it claims to come from.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from srs_torchrl.report import PAPER_METHOD_NAMES
+
+RESULTS = Path(__file__).resolve().parent.parent / "docs" / "results"
+FOLDERS = sorted(p.parent for p in RESULTS.glob("*/time_to_threshold.csv"))
+
+
+def _jobs(folder: Path):
+    for summary in sorted((folder / "jobs").glob("*/summary.json")):
+        cfg = yaml.safe_load((summary.parent / "config.yaml").read_text())
+        sh = cfg["shaping"]
+        method = "nrs_authors" if sh["name"] == "nrs" and sh.get("variant", "paper") == "authors" else sh["name"]
+        yield cfg, method, float(sh.get("eta", 0.0)), json.loads(summary.read_text())
+
+
+def _mean_sd(xs):
+    m = sum(xs) / len(xs)
+    sd = math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1)) if len(xs) > 1 else float("nan")
+    return m, sd
+
+
+def test_there_are_committed_results():
+    assert FOLDERS, "docs/results/ holds no report"
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=[f.name for f in FOLDERS])
+def test_every_table_cell_is_recomputed_from_the_job_summaries(folder):
+    pooled = {}
+    for cfg, method, eta, s in _jobs(folder):
+        key = (cfg["env"]["name"], method, eta)
+        pooled.setdefault(key, {"runs": [], "budget": int(cfg["episodes"])})["runs"] += s["per_run"]
+    assert pooled, f"{folder}: no job summaries under jobs/"
+    rows = list(csv.DictReader((folder / "time_to_threshold.csv").open()))
+    asym = list(csv.DictReader((folder / "asymptotic.csv").open()))
+    checked = 0
+    for (env, method, eta), p in pooled.items():
+        label = PAPER_METHOD_NAMES[env][method]
+        mine = [r for r in rows if r["domain"] == env and r["method"].split(" eta=")[0] == label
+                and math.isclose(float(r["eta"]), eta)]
+        assert mine, f"{folder}: no table row for {env}/{label} eta={eta}"
+        for r in mine:
+            values = [run["time_to_threshold"][r["threshold"]] for run in p["runs"]]
+            reached = [v for v in values if v is not None]
+            assert int(r["runs"]) == len(values) and int(r["never_reached"]) == len(values) - len(reached)
+            capped_mean, capped_sd = _mean_sd([p["budget"] if v is None else v for v in values])
+            assert float(r["mean_capped"]) == pytest.approx(capped_mean, rel=1e-9)
+            assert float(r["sd_capped"]) == pytest.approx(capped_sd, rel=1e-9)
+            if reached:
+                assert float(r["mean"]) == pytest.approx(_mean_sd(reached)[0], rel=1e-9)
+            checked += 1
+        a = [r for r in asym if r["domain"] == env and r["method"].split(" eta=")[0] == label
+             and math.isclose(float(r["eta"]), eta)]
+        assert len(a) == 1
+        assert float(a[0]["mean"]) == pytest.approx(_mean_sd([run["asymptotic_steps"] for run in p["runs"]])[0],
+                                                    rel=1e-9)
+    assert checked >= len(pooled)
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=[f.name for f in FOLDERS])
+def test_each_result_names_its_preset_and_commit(folder):
+    commits = {s["git_commit"] for _, _, _, s in _jobs(folder)}
+    assert commits and "unknown" not in commits
+    text = (folder / "report.md").read_text()
+    assert "|" in text and (folder / "README.md").is_file()
+    readme = (folder / "README.md").read_text()
+    assert "experiment=" in readme and all(c[:7] in readme for c in commits)
