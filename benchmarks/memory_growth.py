@@ -52,7 +52,8 @@ def fourrooms(args) -> dict:
     from srs_torchrl.training.runner import make_engine, make_logger
 
     tmp = Path(tempfile.mkdtemp())
-    cfg = compose_cfg(f"runs={args.runs}", "episodes=100000", f"output_dir={tmp}", "progress=false",
+    # The paper's budget (1000 episodes): runs do not finish within 50k iterations of the paper's text.
+    cfg = compose_cfg(f"runs={args.runs}", "episodes=1000", f"output_dir={tmp}", "progress=false",
                       f"engine={args.engine}")
     torch.manual_seed(0)
     engine = make_engine(cfg, build_experiment(cfg), make_logger(cfg, tmp))

@@ -210,18 +210,22 @@ class OnPolicyEngine:
             self.stats.td_error_sum, self.stats.td_error_count = 0.0, 0
         # The episodes finished since the last log, read from the log itself (nothing accumulates per step).
         log = self.episode_log
-        cols = torch.arange(log.episodes).unsqueeze(0)
+        lo, hi = int(self._logged_filled.min()), int(log.filled.max())  # only the columns that can be new
+        if hi <= lo:
+            return
+        cols = torch.arange(lo, hi).unsqueeze(0)
         window = (cols >= self._logged_filled.unsqueeze(1)) & (cols < log.filled.unsqueeze(1))
         self._logged_filled = log.filled.clone()
         if not bool(window.any()):
             return
-        steps = log.data["steps"][window].double()
+        data = {k: v[:, lo:hi][window] for k, v in log.data.items()}
+        steps = data["steps"].double()
         lg.log_scalar("charts/episode_steps_mean", steps.mean().item(), step=step)
         for q in (0.1, 0.5, 0.9):
             lg.log_scalar(f"charts/episode_steps_q{int(q * 100):02d}", steps.quantile(q).item(), step=step)
-        lg.log_scalar("charts/episode_env_return_mean", log.data["env_return"][window].mean().item(), step=step)
-        lg.log_scalar("charts/episode_shaped_return_mean", log.data["shaped_return"][window].mean().item(), step=step)
-        lg.log_scalar("charts/subgoals_reached_mean", log.data["subgoals"][window].double().mean().item(), step=step)
+        lg.log_scalar("charts/episode_env_return_mean", data["env_return"].mean().item(), step=step)
+        lg.log_scalar("charts/episode_shaped_return_mean", data["shaped_return"].mean().item(), step=step)
+        lg.log_scalar("charts/subgoals_reached_mean", data["subgoals"].double().mean().item(), step=step)
         lg.log_scalar("charts/episodes_logged", float(log.num_rows), step=step)
 
 
