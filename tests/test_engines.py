@@ -3,7 +3,6 @@ the structure that keeps a long job's memory flat."""
 from __future__ import annotations
 
 import pytest
-import torch
 from hydra import compose, initialize_config_dir
 
 from srs_torchrl.config import register_configs

@@ -3,6 +3,7 @@ per-env tensors for those runs, episode ends (log, reset) and dropping finished 
 from __future__ import annotations
 
 import torch
+from torchrl.envs import StepCounter
 
 from srs_torchrl.shaping.transform import SubgoalShaping, advance_subgoals, shaping_term
 from srs_torchrl.training.engines.base import OnPolicyEngine
@@ -33,8 +34,17 @@ class FusedEngine(OnPolicyEngine):
     #: Loop tensors common to every fused engine (a subclass adds its own).
     STATE = ("idx", "node", "count", "phi", "steps", "ep_ret", "ep_env_ret", "episodes_done")
 
+    #: ``unsupported(experiment) -> str | None``: why this engine cannot run a job (a subclass's).
+    unsupported = staticmethod(lambda experiment: None)
+
     def __init__(self, experiment, episodes, logger=None, log_interval=50, progress=False):
+        why = self.unsupported(experiment)
+        if why is not None:
+            raise ValueError(f"engine=fused cannot run this job: {why}; use engine=collector")
         super().__init__(experiment, episodes, logger, log_interval, progress)
+        self.base = experiment.env.base_env
+        counter = env_transform(experiment.env, StepCounter)
+        self.max_steps = counter.max_steps if counter is not None else None  # the time limit (a truncation)
         self.shaping = env_transform(experiment.env, SubgoalShaping)
         self.extra_state: dict = {}
 

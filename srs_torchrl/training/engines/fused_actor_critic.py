@@ -10,14 +10,13 @@ in the same order as the Collector engine, so on CPU both write the same episode
 from __future__ import annotations
 
 import torch
-from torchrl.envs import StepCounter
 
 from srs_torchrl.agents.actor_critic_loss import ActorCriticLoss
 from srs_torchrl.agents.linear_actor_critic import linear_actor_critic_gradients, linear_values
 from srs_torchrl.agents.qtable import gumbel_max
 from srs_torchrl.envs.pinball import PinballEnv, executed_action, pinball_reward
 from srs_torchrl.training.engines.base import check_finite
-from srs_torchrl.training.engines.fused import FusedEngine, env_transform
+from srs_torchrl.training.engines.fused import FusedEngine
 from srs_torchrl.training.engines.fused_sarsa import common_unsupported
 
 __all__ = ["FusedActorCriticEngine", "ac_fused_unsupported"]
@@ -55,18 +54,13 @@ class FusedActorCriticEngine(FusedEngine):
         >>> # python -m srs_torchrl.train env=pinball engine=fused   (the default for env=pinball)
     """
 
+    unsupported = staticmethod(ac_fused_unsupported)  # checked by FusedEngine.__init__
     STATE = FusedEngine.STATE + ("s", "a", "features")
 
     def __init__(self, experiment, episodes: int, logger=None, log_interval: int = 50, progress: bool = False,
                  compile: bool = False):
         super().__init__(experiment, episodes, logger, log_interval, progress)
-        why = ac_fused_unsupported(experiment)
-        if why is not None:
-            raise ValueError(f"engine=fused cannot run this job: {why}; use engine=collector")
         x = experiment
-        self.base: PinballEnv = x.env.base_env
-        counter = env_transform(x.env, StepCounter)
-        self.max_steps = counter.max_steps if counter is not None else None
         self.basis, actor_head, critic_head = x.loss.linear_parts()
         self.theta, self.w = actor_head.weight, critic_head.weight
         groups = x.optimizer.param_groups

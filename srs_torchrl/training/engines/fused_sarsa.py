@@ -10,7 +10,7 @@ order as the Collector engine, so on CPU without compilation both write the same
 from __future__ import annotations
 
 import torch
-from torchrl.envs import RewardSum, StepCounter
+from torchrl.envs import RewardSum
 
 from srs_torchrl.agents.qtable import BoltzmannLogits, gumbel_max
 from srs_torchrl.agents.sarsa_loss import td0_target
@@ -67,18 +67,13 @@ class FusedSARSAEngine(FusedEngine):
         >>> # python -m srs_torchrl.train engine=fused   (the default for env=fourrooms)
     """
 
+    unsupported = staticmethod(fused_unsupported)  # checked by FusedEngine.__init__
     STATE = FusedEngine.STATE + ("s", "a")
 
     def __init__(self, experiment, episodes: int, logger=None, log_interval: int = 50, progress: bool = False,
                  compile: bool = False):
         super().__init__(experiment, episodes, logger, log_interval, progress)
-        why = fused_unsupported(experiment)
-        if why is not None:
-            raise ValueError(f"engine=fused cannot run this job: {why}; use engine=collector")
         x = experiment
-        self.base: FourRoomsEnv = x.env.base_env
-        counter = env_transform(x.env, StepCounter)
-        self.max_steps = counter.max_steps if counter is not None else None
         self.qtable = x.loss.qtable
         self.temperature = next(m for m in x.policy.modules() if isinstance(m, BoltzmannLogits)).temperature
         self.lr = float(x.optimizer.param_groups[0]["lr"])
