@@ -128,7 +128,7 @@ class PinballKernel:
         >>> kernel = PinballKernel(PinballMap.standard("simple"))
         >>> nxt, reached = kernel(torch.tensor([[0.2, 0.9, 0.0, 0.0]], dtype=torch.float64), torch.tensor([0]))
         >>> [round(v, 4) for v in nxt[0].tolist()], reached.tolist()
-        [[0.2002, 0.9, 0.199, 0.0], [False]][0], [False]
+        ([0.204, 0.9, 0.199, 0.0], [False])
     """
 
     def __init__(self, pmap, effects=((1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (0.0, 1.0), (0.0, 0.0))):
