@@ -81,22 +81,20 @@ def pickplace(args) -> dict:
 
     tmp = Path(tempfile.mkdtemp())
     cfg = compose_cfg("env=pickplace", "shaping=hsrs", f"runs={args.runs}", "epochs=1000", f"output_dir={tmp}",
-                      "progress=false", "env.workers=2", "env.parallel=false", "agent.test_rollouts=2")
+                      "progress=false", "env.workers=2", "env.parallel=false", "agent.test_rollouts=2",
+                      "agent.cycles=10")  # 10 cycles an epoch: the epoch ends (tests, the epoch log) recur too
     torch.manual_seed(0)
     x = build_experiment(cfg)
     ag = cfg.agent
     trainer = OffPolicyTrainer(x, cfg.epochs, ag.cycles, ag.rollouts_per_cycle, ag.batches, ag.test_rollouts)
     samples = []
     learn = trainer._learn
-    calls = {"n": 0}
 
-    def sampled():
+    def sampled():  # the trainer learns once per cycle (its agent.batches gradient steps)
         out = learn()
-        calls["n"] += 1
-        if calls["n"] % ag.batches == 0:  # once per cycle
-            samples.append((calls["n"] // ag.batches, rss_mb()))
-            if len(samples) >= args.cycles:
-                raise _Stop
+        samples.append((len(samples) + 1, rss_mb()))
+        if len(samples) >= args.cycles:
+            raise _Stop
         return out
 
     trainer._learn = sampled
@@ -123,12 +121,12 @@ def main():
         args.runs = 100 if args.domain == "fourrooms" else 2
     out = {**run_header(), **(fourrooms(args) if args.domain == "fourrooms" else pickplace(args))}
     s = out.pop("samples")
-    warm = next((r for i, r in s if i >= (1000 if args.domain == "fourrooms" else 5)), s[0][1])
+    warm = next((r for i, r in s if i >= (1000 if args.domain == "fourrooms" else 10)), s[0][1])
     out.update(rss_after_warmup_mb=round(warm, 1), rss_end_mb=round(s[-1][1], 1),
                growth_after_warmup_mb=round(s[-1][1] - warm, 1), iterations=s[-1][0],
                peak_rss_mb=round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
                rss_every_tenth=[(i, round(r, 1)) for i, r in s[:: max(1, len(s) // 10)]])
-    print(json.dumps(out, indent=1))
+    print(json.dumps(out, indent=1), flush=True)  # the env teardown may end the process abruptly
 
 
 if __name__ == "__main__":
