@@ -1,5 +1,6 @@
-"""Potentials over the subgoal history: the counter (SRS) and the naive one (NRS); the learned
-one is in ``learned_potential``."""
+"""Potentials over the subgoal history: the counter (SRS) and the naive ones (NRS); the learned
+one is in ``learned_potential``, and ``potential_factory.make_potential`` builds any of them from
+its config name (so that this module and ``learned_potential`` do not import each other)."""
 from __future__ import annotations
 
 import math
@@ -7,8 +8,7 @@ import math
 import torch
 from torch import nn
 
-__all__ = ["Potential", "CounterPotential", "NaivePotential", "NaiveTransitionPotential", "make_potential",
-           "NAIVE_VARIANTS"]
+__all__ = ["Potential", "CounterPotential", "NaivePotential", "NaiveTransitionPotential", "NAIVE_VARIANTS"]
 
 #: ``paper``: NRS as the paper defines it, Phi(s) = eta on subgoal states. ``authors``: the
 #: authors' ``shaper`` library (``NaiveSRS``), Phi = eta on the step a new subgoal is achieved.
@@ -108,31 +108,3 @@ class NaiveTransitionPotential(Potential):
 
     def bounds(self, reward_range, gamma):
         return 0.0, self.eta
-
-
-def make_potential(kind: str, eta: float, num_subgoals: int | None = None, groups: int = 1, lr: float = 0.1,
-                   init: float = 0.0, variant: str = "paper") -> Potential:
-    """Builds a potential from its config name: ``counter``, ``naive`` or ``learned``.
-
-    ``variant`` (``naive`` only, one of :data:`NAIVE_VARIANTS`): ``authors`` builds
-    :class:`NaiveTransitionPotential`.
-
-    ``learned`` (:class:`~srs_torchrl.shaping.learned_potential.LearnedPotential`) needs
-    ``num_subgoals`` (its table has ``num_subgoals + 1`` abstract states), ``groups`` (one
-    table per independent run; envs map to groups run-major), its step size ``lr`` and ``init``.
-    """
-    if variant not in NAIVE_VARIANTS:
-        raise ValueError(f"shaping.variant={variant!r}: expected one of {NAIVE_VARIANTS}")
-    if kind == "naive":
-        return NaivePotential(eta) if variant == "paper" else NaiveTransitionPotential(eta)
-    if variant != "paper" and kind != "none":
-        raise ValueError(f"shaping.variant={variant!r} applies to the naive potential (NRS) only, not {kind!r}")
-    if kind == "counter":
-        return CounterPotential(eta, num_subgoals=num_subgoals)
-    if kind == "learned":
-        from srs_torchrl.shaping.learned_potential import LearnedPotential
-
-        if num_subgoals is None:
-            raise ValueError("potential='learned' needs num_subgoals")
-        return LearnedPotential(eta, num_subgoals + 1, groups=groups, lr=lr, init=init)
-    raise ValueError(f"potential={kind!r}: expected one of 'counter', 'naive', 'learned'")
