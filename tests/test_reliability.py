@@ -56,9 +56,10 @@ def test_sigint_writes_checkpoint_and_partial_summary_then_resumes(engine_refere
 
 def test_resume_refuses_another_config_and_non_job_dirs(reference, tmp_path):
     job = tmp_path / "job"
-    start(job, signal.SIGKILL)
+    slow = ENGINE_JOBS["collector"]  # still running when it is killed (the fused engine may finish first)
+    start(job, signal.SIGKILL, slow)
     before = sorted(p.name for p in job.iterdir())
-    r = train(*JOB, "seed=5", f"resume={job}", f"hydra.run.dir={tmp_path / 'x'}")
+    r = train(*slow, "seed=5", f"resume={job}", f"hydra.run.dir={tmp_path / 'x'}")
     assert r.returncode == 2 and "belongs to another config" in r.stderr and "seed" in r.stderr
     assert sorted(p.name for p in job.iterdir()) == before
     r = train(*JOB, f"resume={tmp_path}", f"hydra.run.dir={tmp_path / 'y'}")
