@@ -21,7 +21,8 @@ device: cpu
 threads: 1         # torch threads: the batched tabular ops are tiny, and extra threads only contend
 steps_per_batch: 1 # env steps per collector batch; 1 = exact online SARSA
 engine: auto       # auto: fused where it can run the job (four-rooms SARSA, pinball actor-critic), else collector
-compile: false     # engine=fused: torch.compile its step (same outcome in distribution, not bit for bit)
+kernel: auto       # engine=fused: auto (numba on CPU) | numba | torch (eager torch ops: byte-identical to engine=collector)
+compile: false     # engine=fused kernel=torch: torch.compile its step (same outcome in distribution, not bit for bit)
 progress: true
 checkpoint_interval_s: 120  # a checkpoint every 2 minutes, at the end and on Ctrl-C
 resume: null       # resume=<job dir>: continue a stopped job (give the same overrides)

@@ -178,7 +178,11 @@ class TrainConfig:
     threads: int = 1  # torch intra-op threads; small batched ops run fastest on one
     steps_per_batch: int = 1  # env steps per collector batch per env; 1 = exact online SARSA
     engine: str = "auto"  # auto | fused (one step for all runs: four-rooms, pinball) | collector (any TorchRL env)
-    compile: bool = False  # engine=fused: run its step through torch.compile
+    # engine=fused, its step kernel: auto (numba on CPU where the engine has a numba kernel, else
+    # torch) | numba (compiled per-run loop; same outcome in distribution) | torch (the eager
+    # torch ops: byte-identical to engine=collector on CPU)
+    kernel: str = "auto"
+    compile: bool = False  # engine=fused kernel=torch: run its step through torch.compile
     progress: bool = True  # show a progress bar
     checkpoint_interval_s: float = 120.0  # seconds between checkpoints (<job>/ckpt/last.pt)
     resume: Optional[str] = None  # a job directory to continue (same config); outputs go there

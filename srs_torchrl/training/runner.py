@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 from srs_torchrl.training.builders import build_experiment
 from srs_torchrl.training.checkpoint import Checkpointer, Interrupted
 
-__all__ = ["run_job", "check_config", "job_directory", "make_engine", "RESUME_FREE_KEYS", "ENGINES"]
+__all__ = ["run_job", "check_config", "job_directory", "make_engine", "RESUME_FREE_KEYS", "ENGINES", "KERNELS"]
 
 log = logging.getLogger("srs_torchrl.train")
 
@@ -28,6 +28,8 @@ RESUME_FREE_KEYS = ("output_dir", "resume", "progress", "checkpoint_interval_s",
 
 #: ``auto``: ``fused`` where the job allows it (the built-in domains' learners), else ``collector``.
 ENGINES = ("auto", "fused", "collector")
+#: engine=fused: the step kernel (auto: numba on CPU where the engine has one, else torch).
+KERNELS = ("auto", "numba", "torch")
 
 
 def git_commit() -> str:
@@ -119,6 +121,11 @@ def check_config(cfg: DictConfig) -> None:
             raise ValueError(f"{key}={cfg[key]}: expected an integer >= 1")
     if cfg.engine not in ENGINES:
         raise ValueError(f"engine={cfg.engine!r}: expected one of {ENGINES}")
+    if cfg.kernel not in KERNELS:
+        raise ValueError(f"kernel={cfg.kernel!r}: expected one of {KERNELS}")
+    if cfg.kernel == "numba" and cfg.compile:
+        raise ValueError("compile=true compiles the torch kernel with torch.compile: give kernel=torch (or auto), "
+                         "not kernel=numba")
 
 
 def _flat(d: dict, prefix: str = "") -> dict:
@@ -170,7 +177,7 @@ def make_engine(cfg: DictConfig, experiment, logger=None):
         if cfg.engine == "auto":
             log.info("engine=auto: the Collector engine (%s)", why)
         return CollectorEngine(experiment, cfg.episodes, cfg.steps_per_batch, **kwargs)
-    return fused(experiment, cfg.episodes, compile=cfg.compile, **kwargs)
+    return fused(experiment, cfg.episodes, kernel=cfg.kernel, compile=cfg.compile, **kwargs)
 
 
 # -- the two kinds of job ---------------------------------------------------------------------------

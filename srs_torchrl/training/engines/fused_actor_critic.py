@@ -48,7 +48,8 @@ class FusedActorCriticEngine(FusedEngine):
         experiment: from :func:`build_experiment` (pinball, actor-critic; see :func:`ac_fused_unsupported`).
         episodes: the episode budget of every run.
         logger, log_interval, progress: see :class:`OnPolicyEngine`.
-        compile: accepted for the config's sake; the physics is already compiled (numba on CPU).
+        kernel: ``auto`` or ``torch`` (the torch ops; the physics is compiled, numba on CPU).
+        compile: accepted for the config's sake.
 
     Examples:
         >>> # python -m srs_torchrl.train env=pinball engine=fused   (the default for env=pinball)
@@ -58,8 +59,12 @@ class FusedActorCriticEngine(FusedEngine):
     STATE = FusedEngine.STATE + ("s", "a", "features")
 
     def __init__(self, experiment, episodes: int, logger=None, log_interval: int = 50, progress: bool = False,
-                 compile: bool = False):
+                 kernel: str = "auto", compile: bool = False):
         super().__init__(experiment, episodes, logger, log_interval, progress)
+        if kernel == "numba":
+            raise ValueError("kernel=numba: the fused actor-critic engine has no numba kernel (its physics is "
+                             "numba already, env.backend); use kernel=auto or kernel=torch")
+        self.kernel_name = "torch"
         x = experiment
         self.basis, actor_head, critic_head = x.loss.linear_parts()
         self.theta, self.w = actor_head.weight, critic_head.weight

@@ -71,8 +71,9 @@ class FusedSARSAEngine(FusedEngine):
     STATE = FusedEngine.STATE + ("s", "a")
 
     def __init__(self, experiment, episodes: int, logger=None, log_interval: int = 50, progress: bool = False,
-                 compile: bool = False):
+                 kernel: str = "auto", compile: bool = False):
         super().__init__(experiment, episodes, logger, log_interval, progress)
+        self.kernel_name = "torch"
         x = experiment
         self.qtable = x.loss.qtable
         self.temperature = next(m for m in x.policy.modules() if isinstance(m, BoltzmannLogits)).temperature
