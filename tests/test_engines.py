@@ -1,5 +1,5 @@
-"""The two on-policy engines: byte-identical episodes on CPU, the fused engine's refusals, and
-the structure that keeps a long job's memory flat."""
+"""The two on-policy engines: byte-identical episodes on CPU (the fused engine on its torch and
+its numba kernel), the fused engine's refusals, and the structure that keeps a long job's memory flat."""
 from __future__ import annotations
 
 import pytest
@@ -34,9 +34,10 @@ NEAR = ["env.goal=40", "env.max_steps=150", "runs=3", "episodes=12"]
 @pytest.mark.parametrize("method", ["hsrs", "nrs", "rsrs", "none", "nrs shaping.variant=authors"])
 def test_fused_and_collector_write_byte_identical_episodes(tmp_path, method):
     overrides = [*NEAR, f"shaping={method.split()[0]}", *method.split()[1:]]
-    fused = episodes_csv(tmp_path, "fused", *overrides, "engine=fused")
+    fused = episodes_csv(tmp_path, "fused", *overrides, "engine=fused", "kernel=torch")
     collector = episodes_csv(tmp_path, "collector", *overrides, "engine=collector")
     assert fused == collector
+    assert episodes_csv(tmp_path, "numba", *overrides, "engine=fused", "kernel=numba") == collector
     rows = [r.split(",") for r in fused.decode().splitlines()[1:]]
     assert {r[4] for r in rows} == {"0", "1"}  # terminated and truncated episodes
     steps = {}
@@ -54,8 +55,9 @@ def test_identical_with_a_subgoal_at_the_start_state(tmp_path, method):
     sg = tmp_path / "start.csv"
     sg.write_text("series,order,state\n1,1,0\n1,2,1\n")
     overrides = [*NEAR, f"shaping={method}", f"shaping.subgoals={sg}"]
-    fused = episodes_csv(tmp_path, "fused", *overrides, "engine=fused")
+    fused = episodes_csv(tmp_path, "fused", *overrides, "engine=fused", "kernel=torch")
     assert fused == episodes_csv(tmp_path, "collector", *overrides, "engine=collector")
+    assert fused == episodes_csv(tmp_path, "numba", *overrides, "engine=fused", "kernel=numba")
     rows = [r.split(",") for r in fused.decode().splitlines()[1:]]
     assert len(rows) == 3 * 12 and all(int(r[7]) >= 1 for r in rows)
     assert any(r[7] == "2" for r in rows)  # subgoal 1 counts when reached
@@ -74,8 +76,8 @@ def test_pinball_identical_with_a_subgoal_at_the_start(tmp_path):
 
 def test_identical_with_slip_off_and_the_expected_target(tmp_path):
     overrides = [*NEAR, "env.slip=0", "agent.target=expected", "agent.lr=0.25", "shaping.eta=0.1"]
-    assert episodes_csv(tmp_path, "f", *overrides, "engine=fused") == episodes_csv(tmp_path, "c", *overrides,
-                                                                                   "engine=collector")
+    assert episodes_csv(tmp_path, "f", *overrides, "engine=fused", "kernel=torch") == episodes_csv(
+        tmp_path, "c", *overrides, "engine=collector")
 
 
 def test_auto_picks_fused_for_fourrooms_and_collector_where_fused_cannot(tmp_path):
@@ -104,11 +106,12 @@ def test_the_collector_carrier_accessor_still_finds_the_private_state(tmp_path):
     c.shutdown()
 
 
-@pytest.mark.parametrize("engine", ["fused", "collector"])
+@pytest.mark.parametrize("engine", ["fused kernel=numba", "fused kernel=torch", "collector"])
 def test_the_episode_log_is_preallocated_and_nothing_grows_per_step(tmp_path, engine):
     """Memory is flat by construction: the log's tensors are allocated once ([runs, episodes]) and
     written in place, and the engine holds no list that grows with the steps."""
-    cfg = config(tmp_path, *NEAR, f"engine={engine}", "logger=tensorboard")
+    name, *kernel = engine.split()
+    cfg = config(tmp_path, *NEAR, f"engine={name}", *kernel, "logger=tensorboard")
     x = build_experiment(cfg)
     from srs_torchrl.training.runner import make_logger
 
@@ -130,7 +133,7 @@ def test_the_episode_log_is_preallocated_and_nothing_grows_per_step(tmp_path, en
     e._iterate = spy
     e.run()
     assert {k: v.data_ptr() for k, v in e.episode_log.data.items()} == before
-    assert e.episode_log.num_rows == 30 * 12 and len(sizes) > 100
+    assert e.episode_log.num_rows == 30 * 12 and len(sizes) > 10  # (kernel=numba: blocks of 64 steps)
     assert sizes[10] == sizes[-1]  # no container attribute grows with the steps
 
 

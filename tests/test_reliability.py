@@ -10,9 +10,12 @@ import pytest
 from entrypoints import finished_job, start_and_stop, train
 
 JOB = ["runs=1", "episodes=20", "env.max_steps=100", "progress=false", "logger=none"]
-#: The guarantees hold on both engines; each job lasts a few seconds on its engine.
+#: The guarantees hold on both engines and both fused kernels; each job lasts a few seconds there.
 ENGINE_JOBS = {"collector": [*JOB, "engine=collector"],
-               "fused": ["runs=1", "episodes=400", "env.max_steps=100", "progress=false", "logger=none", "engine=fused"]}
+               "fused": ["runs=1", "episodes=3000", "env.max_steps=1000", "progress=false", "logger=none",
+                         "engine=fused", "kernel=numba"],
+               "fused_torch": ["runs=1", "episodes=400", "env.max_steps=100", "progress=false", "logger=none",
+                               "engine=fused", "kernel=torch"]}
 
 
 def start(job: Path, sig, engine_job=JOB) -> subprocess.Popen:
@@ -85,11 +88,11 @@ def test_bad_values_fail_before_training(tmp_path, override, match):
     assert not (job / "config.yaml").exists()
 
 
-@pytest.mark.parametrize("engine", ["fused", "collector"])
+@pytest.mark.parametrize("engine", ["fused kernel=numba", "fused kernel=torch", "collector"])
 def test_non_finite_values_stop_loudly(tmp_path, engine):
     job = tmp_path / "job"
-    r = train("runs=1", "episodes=50", "env.max_steps=200", "progress=false", "logger=none", "agent.lr=1e30",
-              "shaping.eta=1e30", "checkpoint_interval_s=0", f"engine={engine}", f"hydra.run.dir={job}")
+    r = train("runs=1", "episodes=50", "env.max_steps=200", "progress=false", "logger=none", "agent.lr=10",
+              "shaping.eta=1e30", "checkpoint_interval_s=0", *f"engine={engine}".split(), f"hydra.run.dir={job}")
     assert r.returncode == 2
     assert "non-finite td_error" in r.stderr and "of run" in r.stderr and "at step" in r.stderr
     assert (job / "ckpt" / "last.pt").exists()  # the last good checkpoint is kept

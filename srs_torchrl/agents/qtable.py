@@ -6,7 +6,7 @@ from tensordict.nn import InteractionType, TensorDictModule, TensorDictSequentia
 from torch import nn
 from torchrl.modules import ProbabilisticActor
 
-__all__ = ["QTable", "BoltzmannLogits", "GumbelCategorical", "boltzmann_actor", "gumbel_max"]
+__all__ = ["QTable", "BoltzmannLogits", "GumbelCategorical", "boltzmann_actor", "gumbel_max", "gumbel_noise"]
 
 
 def gumbel_max(logits: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
@@ -19,8 +19,17 @@ def gumbel_max(logits: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         >>> gumbel_max(torch.tensor([[0.0, 50.0]]), torch.tensor([[0.5, 0.5]])).tolist()
         [1]
     """
-    gumbel = -torch.log(-torch.log(u.clamp_(min=torch.finfo(u.dtype).tiny)))
-    return (logits + gumbel).argmax(-1)
+    return (logits + gumbel_noise(u)).argmax(-1)
+
+
+def gumbel_noise(u: torch.Tensor) -> torch.Tensor:
+    """``G = -log(-log(u))`` of :func:`gumbel_max` (``u`` clamped in place away from 0).
+
+    Examples:
+        >>> round(gumbel_noise(torch.tensor([0.5])).item(), 4)
+        0.3665
+    """
+    return -torch.log(-torch.log(u.clamp_(min=torch.finfo(u.dtype).tiny)))
 
 
 class GumbelCategorical(torch.distributions.Categorical):

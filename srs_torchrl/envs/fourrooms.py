@@ -73,12 +73,22 @@ def parse_layout(layout: str) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]
     return torch.tensor(cells, dtype=torch.long), table, grid
 
 
-def sutton_slip_draws(generator: torch.Generator, n: int, device=None) -> tuple[torch.Tensor, torch.Tensor]:
-    """The random numbers of one ``"sutton"`` slip step of ``n`` envs, in the env's order:
-    ``u`` ``[n]`` uniform in [0, 1) and ``shift`` ``[n]`` in 1..3 (both drawn whatever the slip)."""
-    u = torch.rand(n, generator=generator, device=device)
-    shift = torch.randint(1, len(ACTION_OFFSETS), (n,), generator=generator, device=device)
-    return u, shift
+def sutton_slip_draws(generator: torch.Generator, n: int, device=None, steps: int | None = None
+                      ) -> tuple[torch.Tensor, torch.Tensor]:
+    """The random numbers of one ``"sutton"`` slip step of ``n`` envs (or of ``steps`` steps):
+    ``u`` ``[n]`` uniform in [0, 1) and ``shift`` ``[n]`` in 1..3, both from one ``[n, 2]`` draw
+    (``shift = 1 + floor(3 u')``), so that ``steps`` steps drawn at once (``[steps, n]`` each)
+    are the numbers of ``steps`` single steps drawn one after the other.
+
+    Examples:
+        >>> g = torch.Generator().manual_seed(0)
+        >>> u, shift = sutton_slip_draws(g, 3)
+        >>> u.shape, sorted(set(shift.tolist()) - {1, 2, 3})
+        (torch.Size([3]), [])
+    """
+    draw = torch.rand(*(() if steps is None else (steps,)), n, 2, generator=generator, device=device)
+    shift = 1 + (draw[..., 1] * (len(ACTION_OFFSETS) - 1)).long()  # (1 - 2^-24) * 3 rounds below 3
+    return draw[..., 0], shift
 
 
 def fourrooms_move(table: torch.Tensor, state: torch.Tensor, action: torch.Tensor, slip: float,
@@ -201,11 +211,14 @@ class FourRoomsEnv(EnvBase):
             device=self.device,
         )
 
-    def slip_draws(self) -> tuple[torch.Tensor, torch.Tensor] | tuple[None, None]:
-        """The random numbers of the next ``"sutton"`` step of every env (none without slip)."""
+    def slip_draws(self, steps: int | None = None) -> tuple[torch.Tensor, torch.Tensor] | tuple[None, None]:
+        """The random numbers of the next ``"sutton"`` step of every env (none without slip);
+        ``steps``: of that many steps at once, ``[steps, n]`` (the same numbers)."""
         if self.slip == 0.0:
             return None, None
-        u, shift = sutton_slip_draws(self.rng, self.batch_size.numel(), self.device)
+        u, shift = sutton_slip_draws(self.rng, self.batch_size.numel(), self.device, steps)
+        if steps is not None:
+            return u, shift
         return u.reshape(self.batch_size), shift.reshape(self.batch_size)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -220,6 +220,57 @@ class SubgoalShaping(Transform):
         hits = self.achiever(flat_obs, self.centres) & self.valid  # [n, K]
         return advance_subgoals(hits, node.reshape(-1), count.reshape(-1), self.successors, self.requires)
 
+    def lookup_tables(self, observations: torch.Tensor, batch: torch.Size) -> dict[str, torch.Tensor]:
+        """The shaping rule of every env as lookup tables over a finite set of observations.
+
+        For a domain with a few discrete states (four-rooms), the bookkeeping of a step is a
+        function of (env, node, next observation) and the potential a function of (count,
+        node, on_subgoal, advanced): tabulated once, by this transform's own rule
+        (:func:`advance_subgoals` on the achiever's hits, the potential's ``forward``), a
+        compiled per-env loop can apply them without a second copy of the rule.
+
+        Args:
+            observations: ``[S, ...]`` the observations (one per state; ``S`` = their number).
+            batch: the env batch (the tables have one row per env, or one for all when every
+                buffer of the series is shared).
+
+        Returns:
+            ``new_node`` and ``advanced`` ``[R, V, S]`` (from node ``v`` after observing state ``s``;
+            ``V = max_node + 1``), ``on_subgoal`` ``[R, S]`` and ``potential`` ``[K + 1, V, 2, 2]``
+            (float32: ``Phi(count, node, on_subgoal, advanced)``); ``R`` is 1 or ``batch.numel()``.
+
+        Examples:
+            >>> t = SubgoalShaping(SubgoalSeries.ordered([[1, 2]]), potential=CounterPotential(0.5))
+            >>> tab = t.lookup_tables(torch.arange(4), torch.Size([3]))
+            >>> tab["new_node"][0].tolist()  # node 0 moves to 1 on state 1; node 1 to 2 on state 2
+            [[0, 1, 0, 0], [1, 1, 2, 1], [2, 2, 2, 2]]
+            >>> tab["potential"][2, 2, 0, 1].item()  # two subgoals counted: 2 * eta
+            1.0
+        """
+        n, num_states = batch.numel(), observations.shape[0]
+        per_env = (any(b.shape[0] > 1 for b in (self.centres, self.valid, self.successors))
+                   or (self.requires is not None and self.requires.shape[0] > 1)
+                   or not isinstance(self.achiever, ExactAchiever))  # a radius or box may be per env
+        rows = n if per_env else 1
+        num_nodes = self.max_node + 1
+        new_node = torch.empty(rows, num_nodes, num_states, dtype=torch.long)
+        advanced = torch.empty(rows, num_nodes, num_states, dtype=torch.bool)
+        on_subgoal = torch.empty(rows, num_states, dtype=torch.bool)
+        size = torch.Size([n])
+        for s in range(num_states):
+            obs = observations[s].expand(n, *observations.shape[1:])
+            for v in range(num_nodes):
+                node = torch.full((n,), v, dtype=torch.long)
+                count = torch.zeros(n, dtype=torch.long)
+                nxt, new_count, on = self._advance(obs, node, count, size)
+                new_node[:, v, s], advanced[:, v, s] = nxt[:rows], (new_count != count)[:rows]
+            on_subgoal[:, s] = on[:rows]
+        k = self.num_subgoals
+        grid = torch.cartesian_prod(torch.arange(k + 1), torch.arange(num_nodes), torch.arange(2), torch.arange(2))
+        potential = self.potential(grid[:, 0], grid[:, 1], grid[:, 2].bool(), grid[:, 3].bool())
+        return {"new_node": new_node, "advanced": advanced, "on_subgoal": on_subgoal,
+                "potential": potential.to(torch.float32).reshape(k + 1, num_nodes, 2, 2)}
+
     def initial_state(self, obs: torch.Tensor, batch: torch.Size):
         """Node, count and ``Phi`` of the history ``h0 = [obs]`` of a reset, each ``[*batch, 1]``.
 

@@ -31,7 +31,7 @@ def check_finite(name: str, value: torch.Tensor, runs: torch.Tensor, step: int) 
     if bool(bad.any()):
         i = int(torch.nonzero(bad.reshape(bad.shape[0], -1).any(-1))[0])
         raise NonFiniteError(f"non-finite {name} ({value.reshape(value.shape[0], -1)[i][0].item()}) at step "
-                             f"{step} of run {int(runs[i])}; the last good checkpoint is kept")
+                             f"{step} of run {int(runs[i])}")
 
 
 class OnPolicyEngine:
@@ -148,13 +148,16 @@ class OnPolicyEngine:
                 self._bar = tqdm(total=self.n_envs * self.episodes, initial=self.episode_log.num_rows, unit="ep",
                                  desc="episodes", smoothing=0.05, mininterval=2.0)
             self._t_log, self._steps_at_log = time.perf_counter(), self.stats.env_steps
+            self._iterations_at_log = self.stats.iterations
             self._t_loop, self._steps0, self._full_batch = time.perf_counter(), self.stats.env_steps, None
             try:
                 while not self._iterate():
                     self.stats.iterations += 1
                     if self._full_batch is None and self.active_runs() < self.n_envs:
                         self._full_batch = (time.perf_counter() - self._t_loop, self.stats.env_steps - self._steps0)
-                    if (self.logger is not None and self.stats.iterations % self.log_interval == 0
+                    # Every log_interval iterations (an engine may do several batched steps per
+                    # call), at most every MIN_LOG_S.
+                    if (self.logger is not None and self.stats.iterations - self._iterations_at_log >= self.log_interval
                             and time.perf_counter() - self._t_log >= self.MIN_LOG_S):
                         self._log_scalars()
                     if checkpointer is not None and (interrupted or checkpointer.due()):
@@ -165,6 +168,10 @@ class OnPolicyEngine:
                 self.stats.iterations += 1
                 if self.logger is not None:
                     self._log_scalars()
+            except NonFiniteError as e:  # say what is left: the last checkpoint, written before the bad value
+                kept = checkpointer is not None and checkpointer.path.exists()
+                raise NonFiniteError(f"{e}; " + (f"the last good checkpoint is kept ({checkpointer.path})" if kept
+                                                 else "no checkpoint had been written yet")) from None
             finally:
                 self._close()
                 if self._bar is not None:
@@ -200,7 +207,7 @@ class OnPolicyEngine:
         now = time.perf_counter()
         lg = self.logger
         lg.log_scalar("charts/SPS", (step - self._steps_at_log) / max(now - self._t_log, 1e-9), step=step)
-        self._t_log, self._steps_at_log = now, step
+        self._t_log, self._steps_at_log, self._iterations_at_log = now, step, self.stats.iterations
         potential = self.learned_potential()
         if potential is not None:  # its value of every abstract state, averaged over runs
             for k in range(potential.values.shape[-1]):

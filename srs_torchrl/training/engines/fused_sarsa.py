@@ -9,13 +9,16 @@ order as the Collector engine, so on CPU without compilation both write the same
 """
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torchrl.envs import RewardSum
 
-from srs_torchrl.agents.qtable import BoltzmannLogits, gumbel_max
+from srs_torchrl.agents.qtable import BoltzmannLogits, gumbel_max, gumbel_noise
 from srs_torchrl.agents.sarsa_loss import td0_target
 from srs_torchrl.envs.fourrooms import FourRoomsEnv, fourrooms_move
 from srs_torchrl.shaping.transform import SubgoalShaping
+from srs_torchrl.training.checkpoint import NonFiniteError
+from srs_torchrl.training.engines import sarsa_numba
 from srs_torchrl.training.engines.base import check_finite
 from srs_torchrl.training.engines.fused import FusedEngine, env_transform
 
@@ -60,7 +63,11 @@ class FusedSARSAEngine(FusedEngine):
         experiment: from :func:`build_experiment` (four-rooms, SARSA; see :func:`fused_unsupported`).
         episodes: the episode budget of every run.
         logger, log_interval, progress: see :class:`OnPolicyEngine`.
-        compile: run the step through ``torch.compile`` (same kernels fused by inductor; the
+        kernel: ``torch`` (the eager torch ops; on CPU the same episodes as the Collector engine),
+            ``numba`` (:mod:`~srs_torchrl.training.engines.sarsa_numba`: a compiled per-run loop
+            over blocks of :attr:`BLOCK` steps; the same outcome in distribution, not bit for bit),
+            or ``auto`` (numba on CPU, unless ``compile``).
+        compile: run the torch step through ``torch.compile`` (same kernels fused by inductor; the
             outcome is the same in distribution, not bit for bit).
 
     Examples:
@@ -69,17 +76,62 @@ class FusedSARSAEngine(FusedEngine):
 
     unsupported = staticmethod(fused_unsupported)  # checked by FusedEngine.__init__
     STATE = FusedEngine.STATE + ("s", "a")
+    #: kernel=numba: env steps of every run per call (fixed, so that a resumed job draws the
+    #: same random numbers as an uninterrupted one).
+    BLOCK = 64
 
     def __init__(self, experiment, episodes: int, logger=None, log_interval: int = 50, progress: bool = False,
                  kernel: str = "auto", compile: bool = False):
         super().__init__(experiment, episodes, logger, log_interval, progress)
-        self.kernel_name = "torch"
+        self.kernel_name = self.choose_kernel(experiment, kernel, compile)
         x = experiment
         self.qtable = x.loss.qtable
         self.temperature = next(m for m in x.policy.modules() if isinstance(m, BoltzmannLogits)).temperature
         self.lr = float(x.optimizer.param_groups[0]["lr"])
         self.gamma = float(x.loss.gamma)
         self.kernel = torch.compile(self._kernel, dynamic=True, fullgraph=True) if compile else self._kernel
+
+    @staticmethod
+    def choose_kernel(experiment, kernel: str, compile: bool) -> str:
+        """``numba`` or ``torch``: what ``kernel`` (``auto``, ``numba``, ``torch``) resolves to for this job."""
+        on_cpu = experiment.loss.qtable.table.device.type == "cpu"
+        if kernel == "torch" or (kernel == "auto" and (compile or not on_cpu or not sarsa_numba.numba_available())):
+            return "torch"
+        if kernel not in ("auto", "numba"):
+            raise ValueError(f"kernel={kernel!r}: expected auto, numba or torch")
+        if compile:
+            raise ValueError("compile=true compiles the torch kernel: give kernel=torch (or auto), not kernel=numba")
+        if not on_cpu:
+            raise ValueError("kernel=numba runs on CPU; on another device use kernel=torch (or auto)")
+        if not sarsa_numba.numba_available():
+            raise ValueError("kernel=numba needs numba (pip install numba), or use kernel=torch")
+        return "numba"
+
+    def _open(self, resume):
+        super()._open(resume)
+        if self.kernel_name == "numba":
+            self._numba_tables()
+
+    def _numba_tables(self) -> None:
+        """The shaping rule as tables (``SubgoalShaping.lookup_tables``), the reset values and the
+        episode log's arrays, as numpy views for the compiled loop."""
+        n, base = self.n_envs, self.base
+        self._fused_update = sarsa_numba.torch_add_fuses()
+        self._np = {"move": base.table.numpy(), "log": {k: v.numpy() for k, v in self.episode_log.data.items()},
+                    "filled": self.episode_log.filled.numpy(), "table": self.qtable.table.detach().numpy()}
+        if self.shaping is not None:
+            obs = torch.arange(base.table.shape[0], dtype=self._start_observation().dtype)
+            tab = self.shaping.lookup_tables(obs, torch.Size([n]))
+            rows = tab["new_node"].shape[0]
+            self._np.update(new_node=tab["new_node"].numpy(), advanced=tab["advanced"].numpy(),
+                            on_subgoal=tab["on_subgoal"].numpy(), potential=tab["potential"].numpy(),
+                            row_of=(torch.arange(n) if rows > 1 else torch.zeros(n, dtype=torch.long)).numpy(),
+                            node0=self.node0.numpy(), count0=self.count0.numpy(), phi0=self.phi0.numpy())
+        else:
+            self._np.update(new_node=np.zeros((1, 1, 1), np.int64), advanced=np.zeros((1, 1, 1), np.bool_),
+                            on_subgoal=np.zeros((1, 1), np.bool_), potential=np.zeros((1, 1, 2, 2), np.float32),
+                            row_of=np.zeros(n, np.int64), node0=np.zeros(n, np.int64), count0=np.zeros(n, np.int64),
+                            phi0=np.zeros(n, np.float32))
 
     def _start(self, fresh: bool) -> None:
         self.s = torch.full((self.n_envs,), self.base.start, dtype=torch.long)
@@ -134,6 +186,8 @@ class FusedSARSAEngine(FusedEngine):
                 terminated, done, flags)
 
     def _iterate(self) -> bool:
+        if self.kernel_name == "numba":
+            return self._iterate_numba()
         idx, n = self.idx, self.n_envs
         u_slip, shift = self.base.slip_draws()
         # The policy's two draws of the Collector engine: a_{t+1} at the next state, then a fresh a'.
@@ -157,3 +211,47 @@ class FusedSARSAEngine(FusedEngine):
             self.continue_episodes(steps, ep_ret, ep_env_ret, node, count, phi_next)
             return False
         return self.end_episodes(done, terminated, steps, ep_ret, ep_env_ret, node, count, phi_next)
+
+    def _iterate_numba(self) -> bool:
+        """A block of :attr:`BLOCK` steps of every run in the batch (:func:`sarsa_numba.sarsa_block`)."""
+        base, n, k = self.base, self.n_envs, self.BLOCK
+        # The torch kernel's draws of k steps, in its order (for the whole batch, indexed by env):
+        # the env's slip u and shift, then the policy's [n, 4] uniforms of a_{t+1} and of a fresh a'.
+        if base.slip != 0.0:
+            u_slip, shift = base.slip_draws(steps=k)
+        else:
+            u_slip, shift = torch.zeros(1, 1), torch.zeros(1, 1, dtype=torch.long)
+        u_act = torch.rand(k, 2, n, base.n_actions)  # = k steps of two torch.rand(n, 4)
+        # The noise of the runs in the batch only (a job's tail costs the runs still learning).
+        g_act = gumbel_noise(u_act if self.idx.numel() == n else u_act[:, :, self.idx])
+        t, log, out = self._np, self._np["log"], np.zeros(6)
+        status = sarsa_numba.sarsa_block(
+            k, t["table"], self.idx.numpy(), self.s.numpy(), self.a.numpy(), self.node.numpy(), self.count.numpy(),
+            self.phi.numpy(), self.steps.numpy(), self.ep_ret.numpy(), self.ep_env_ret.numpy(),
+            self.episodes_done.numpy(), self.episodes, t["move"], int(base.goal), int(base.start),
+            float(base.goal_reward), float(np.float32(base.slip)), u_slip.numpy(), shift.numpy(), g_act.numpy(),
+            0 if self.max_steps is None else int(self.max_steps), self.shaping is not None, t["new_node"],
+            t["advanced"], t["on_subgoal"], t["potential"], t["row_of"], t["node0"], t["count0"], t["phi0"],
+            self.shaping is not None and self.shaping.terminal_potential == "zero", self.gamma, self.lr,
+            self._fused_update, self.temperature, self.x.loss.target == "expected", log["steps"], log["terminated"], log["env_return"],
+            log["shaped_return"], log["subgoals"], t["filled"], out)
+        self.stats.env_steps += int(out[1])
+        if status != sarsa_numba.STATUS_OK:
+            name = "reward" if status == sarsa_numba.STATUS_NONFINITE_REWARD else "td_error"
+            raise NonFiniteError(f"non-finite {name} at step {self.stats.iterations + int(out[5]) + 1} of run "
+                                 f"{int(self.idx[int(out[4])])}")
+        if self.logger is not None:
+            self.stats.td_error_sum += float(out[0])
+            self.stats.td_error_count += int(out[1])
+        self.stats.iterations += max(int(out[3]), 1) - 1  # batched steps (the loop adds the last one)
+        if out[2]:
+            self._episodes_ended(int(out[2]))
+            keep = self.episodes_done < self.episodes
+            if not bool(keep.any()):
+                return True
+            if not bool(keep.all()):
+                for name in self.STATE:
+                    setattr(self, name, getattr(self, name)[keep])
+                if self.shaping is not None:
+                    self._rows()
+        return False
