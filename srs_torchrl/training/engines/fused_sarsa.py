@@ -6,6 +6,8 @@ of the Boltzmann actor, ``td0_target`` of ``SARSALoss``) on plain tensors, witho
 Collector, the transforms' TensorDicts or autograd, and applies the update that one SGD step
 on ``SARSALoss`` makes (``Q(s, a) += lr * td``). It draws the same random numbers in the same
 order as the Collector engine, so on CPU without compilation both write the same episodes.
+On CPU the step runs by default as the numba loop of :mod:`.sarsa_numba` (``kernel=auto``), which
+applies the same rules to blocks of steps and writes the same episodes as these torch ops.
 """
 from __future__ import annotations
 
@@ -236,6 +238,9 @@ class FusedSARSAEngine(FusedEngine):
             self._fused_update, self.temperature, self.x.loss.target == "expected", log["steps"], log["terminated"], log["env_return"],
             log["shaped_return"], log["subgoals"], t["filled"], out)
         self.stats.env_steps += int(out[1])
+        if status == sarsa_numba.STATUS_COUNT_OVERFLOW:
+            raise RuntimeError(f"run {int(self.idx[int(out[4])])} counted more subgoals than its series has: the "
+                               "series' graph has a cycle (a bug: SubgoalSeries builds acyclic ones)")
         if status != sarsa_numba.STATUS_OK:
             name = "reward" if status == sarsa_numba.STATUS_NONFINITE_REWARD else "td_error"
             raise NonFiniteError(f"non-finite {name} at step {self.stats.iterations + int(out[5]) + 1} of run "

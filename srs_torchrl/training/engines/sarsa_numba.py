@@ -40,11 +40,12 @@ except ImportError:  # pragma: no cover
     njit = None
 
 __all__ = ["numba_available", "torch_add_fuses", "gumbel_argmax", "softmax_mean", "sarsa_block", "STATUS_OK", "STATUS_NONFINITE_REWARD",
-           "STATUS_NONFINITE_TD"]
+           "STATUS_NONFINITE_TD", "STATUS_COUNT_OVERFLOW"]
 
 STATUS_OK = -1
 STATUS_NONFINITE_REWARD = 0
 STATUS_NONFINITE_TD = 1
+STATUS_COUNT_OVERFLOW = 2
 
 
 def numba_available() -> bool:
@@ -134,9 +135,9 @@ def _sarsa_block(n_steps, table, env_of, s, a, node, count, phi, steps, ep_ret, 
                 v2 = new_node[row, vi, s2]
                 adv = advanced[row, vi, s2]
                 c2 = ci + (1 if adv else 0)
-                if c2 > max_count:
+                if c2 > max_count:  # cannot happen on an acyclic series; never index past the table
                     out[4], out[5] = i, k
-                    return STATUS_NONFINITE_REWARD  # cannot happen on an acyclic series; never silently
+                    return STATUS_COUNT_OVERFLOW
                 p2 = potential[c2, v2, 1 if on_subgoal[row, s2] else 0, 1 if adv else 0]
                 p_end = zero if (term and terminal_zero) else p2
                 shaped = reward + (g32 * p_end - pi)
