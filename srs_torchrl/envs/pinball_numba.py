@@ -25,7 +25,7 @@ try:  # numba is a dependency; the import guard only keeps the torch backend usa
 except ImportError:  # pragma: no cover
     njit = None
 
-__all__ = ["numba_available", "PinballKernel"]
+__all__ = ["numba_available", "PinballKernel", "ball_step"]
 
 N_SUBSTEPS = 20
 DRAG = 0.995
@@ -38,86 +38,98 @@ def numba_available() -> bool:
     return njit is not None
 
 
-def _physics(state, action, effects, bbox, edges, n_edges, r, tx, ty, tr, out, reached):  # pragma: no cover - compiled
+def _ball_step(px, py, vx, vy, action, effects, bbox, edges, n_edges, r, tx, ty, tr):  # pragma: no cover - compiled
+    """One env step of one ball: ``(x, y, xdot, ydot, action) -> (x', y', xdot', ydot', reached)``.
+
+    The per-ball body of :func:`_physics`; the fused pinball kernel
+    (``srs_torchrl.training.engines.pinball_ac_numba``) calls it too, so there is one copy of the rules."""
     k = r / 20.0
     rr = r * r
     n_poly = bbox.shape[0]
+    vx = min(max(vx + effects[action, 0] / 5.0, -MAX_SPEED), MAX_SPEED)
+    vy = min(max(vy + effects[action, 1] / 5.0, -MAX_SPEED), MAX_SPEED)
+    hit_target = False
+    for i in range(N_SUBSTEPS):
+        px += vx * k
+        py += vy * k
+        n_obstacles = 0
+        nvx, nvy = vx, vy
+        for p in range(n_poly):
+            if px - r > bbox[p, 2] or py - r > bbox[p, 3] or px + r < bbox[p, 0] or py + r < bbox[p, 1]:
+                continue
+            n_hit = 0
+            hx, hy = 0.0, 0.0
+            for e in range(n_edges[p]):
+                sx, sy, ex, ey, dot = edges[p, e, 0], edges[p, e, 1], edges[p, e, 2], edges[p, e, 3], edges[p, e, 4]
+                t = ((px - sx) * ex + (py - sy) * ey) / dot
+                t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+                cx, cy = sx + ex * t - px, sy + ey * t - py  # ball -> closest point of the edge
+                if cx * cx + cy * cy > rr:
+                    continue
+                a = math.atan2(cx, cy) - math.atan2(vx, vy)
+                if a < 0.0:
+                    a += TWO_PI
+                if a > math.pi:
+                    a = TWO_PI - a
+                if a > MOVING_AWAY:  # already moving away
+                    continue
+                n_hit += 1
+                hx, hy = ex, ey
+            if n_hit == 0:
+                continue
+            n_obstacles += 1
+            if n_hit > 1:  # a corner: -v (clipped: a no-op in [-2, 2])
+                nvx, nvy = -vx, -vy
+            else:
+                if hx < 0.0:  # orient the edge so that its x component is >= 0
+                    hx, hy = -hx, -hy
+                theta = math.atan2(vx, vy) - math.atan2(hx, hy)
+                if theta < 0.0:
+                    theta += TWO_PI
+                theta -= math.pi
+                if theta < 0.0:
+                    theta += TWO_PI
+                intercept = math.atan2(-1.0, 0.0) - math.atan2(hx, hy)
+                if intercept < 0.0:
+                    intercept += TWO_PI
+                theta += intercept
+                if theta > TWO_PI:
+                    theta -= TWO_PI
+                speed = math.sqrt(vx * vx + vy * vy)
+                nvx = min(max(speed * math.cos(theta), -MAX_SPEED), MAX_SPEED)
+                nvy = min(max(speed * math.sin(theta), -MAX_SPEED), MAX_SPEED)
+        if n_obstacles == 1:
+            vx, vy = nvx, nvy
+            if i == N_SUBSTEPS - 1:
+                px += vx * k
+                py += vy * k
+        elif n_obstacles > 1:  # several obstacles: -v, not clipped
+            vx, vy = -vx, -vy
+        dx, dy = px - tx, py - ty
+        if math.sqrt(dx * dx + dy * dy) < tr:  # strict: the substeps end here
+            hit_target = True
+            break
+    if not hit_target:
+        vx *= DRAG
+        vy *= DRAG
+    px = 0.95 if px > 1.0 else (0.05 if px < 0.0 else px)
+    py = 0.95 if py > 1.0 else (0.05 if py < 0.0 else py)
+    return px, py, vx, vy, hit_target
+
+
+def _physics(state, action, effects, bbox, edges, n_edges, r, tx, ty, tr, out, reached):  # pragma: no cover - compiled
     for b in range(state.shape[0]):
-        px, py = state[b, 0], state[b, 1]
-        vx = min(max(state[b, 2] + effects[action[b], 0] / 5.0, -MAX_SPEED), MAX_SPEED)
-        vy = min(max(state[b, 3] + effects[action[b], 1] / 5.0, -MAX_SPEED), MAX_SPEED)
-        hit_target = False
-        for i in range(N_SUBSTEPS):
-            px += vx * k
-            py += vy * k
-            n_obstacles = 0
-            nvx, nvy = vx, vy
-            for p in range(n_poly):
-                if px - r > bbox[p, 2] or py - r > bbox[p, 3] or px + r < bbox[p, 0] or py + r < bbox[p, 1]:
-                    continue
-                n_hit = 0
-                hx, hy = 0.0, 0.0
-                for e in range(n_edges[p]):
-                    sx, sy, ex, ey, dot = edges[p, e, 0], edges[p, e, 1], edges[p, e, 2], edges[p, e, 3], edges[p, e, 4]
-                    t = ((px - sx) * ex + (py - sy) * ey) / dot
-                    t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-                    cx, cy = sx + ex * t - px, sy + ey * t - py  # ball -> closest point of the edge
-                    if cx * cx + cy * cy > rr:
-                        continue
-                    a = math.atan2(cx, cy) - math.atan2(vx, vy)
-                    if a < 0.0:
-                        a += TWO_PI
-                    if a > math.pi:
-                        a = TWO_PI - a
-                    if a > MOVING_AWAY:  # already moving away
-                        continue
-                    n_hit += 1
-                    hx, hy = ex, ey
-                if n_hit == 0:
-                    continue
-                n_obstacles += 1
-                if n_hit > 1:  # a corner: -v (clipped: a no-op in [-2, 2])
-                    nvx, nvy = -vx, -vy
-                else:
-                    if hx < 0.0:  # orient the edge so that its x component is >= 0
-                        hx, hy = -hx, -hy
-                    theta = math.atan2(vx, vy) - math.atan2(hx, hy)
-                    if theta < 0.0:
-                        theta += TWO_PI
-                    theta -= math.pi
-                    if theta < 0.0:
-                        theta += TWO_PI
-                    intercept = math.atan2(-1.0, 0.0) - math.atan2(hx, hy)
-                    if intercept < 0.0:
-                        intercept += TWO_PI
-                    theta += intercept
-                    if theta > TWO_PI:
-                        theta -= TWO_PI
-                    speed = math.sqrt(vx * vx + vy * vy)
-                    nvx = min(max(speed * math.cos(theta), -MAX_SPEED), MAX_SPEED)
-                    nvy = min(max(speed * math.sin(theta), -MAX_SPEED), MAX_SPEED)
-            if n_obstacles == 1:
-                vx, vy = nvx, nvy
-                if i == N_SUBSTEPS - 1:
-                    px += vx * k
-                    py += vy * k
-            elif n_obstacles > 1:  # several obstacles: -v, not clipped
-                vx, vy = -vx, -vy
-            dx, dy = px - tx, py - ty
-            if math.sqrt(dx * dx + dy * dy) < tr:  # strict: the substeps end here
-                hit_target = True
-                break
-        if not hit_target:
-            vx *= DRAG
-            vy *= DRAG
-        out[b, 0] = 0.95 if px > 1.0 else (0.05 if px < 0.0 else px)
-        out[b, 1] = 0.95 if py > 1.0 else (0.05 if py < 0.0 else py)
+        px, py, vx, vy, hit = ball_step(state[b, 0], state[b, 1], state[b, 2], state[b, 3], action[b], effects, bbox,
+                                        edges, n_edges, r, tx, ty, tr)
+        out[b, 0] = px
+        out[b, 1] = py
         out[b, 2] = vx
         out[b, 3] = vy
-        reached[b] = hit_target
+        reached[b] = hit
 
 
-_physics_nb = njit(cache=True, nogil=True)(_physics) if njit is not None else None
+ball_step = None if njit is None else njit(cache=True, nogil=True)(_ball_step)
+_physics_nb = None if njit is None else njit(cache=True, nogil=True)(_physics)
 
 
 class PinballKernel:
