@@ -1,20 +1,25 @@
 """The fused pinball engine: the Fourier actor-critic with subgoal shaping for all runs in one step.
 
-It composes the pure functions that the TorchRL modules call (the physics of ``PinballEnv``
-through its backend, ``executed_action`` and ``pinball_reward``, the shaping of
-``SubgoalShaping``, ``gumbel_max`` of the softmax actor, the ``FourierBasis``, and
-:func:`linear_actor_critic_gradients`, the closed-form gradients that ``ActorCriticLoss``
-hands to autograd) on plain tensors, and applies the SGD step. It draws the same random numbers
-in the same order as the Collector engine, so on CPU both write the same episodes.
+Two step kernels (``kernel=``): ``torch`` composes the pure functions that the TorchRL modules
+call (the physics of ``PinballEnv`` through its backend, ``executed_action`` and
+``pinball_reward``, the shaping of ``SubgoalShaping``, ``gumbel_max`` of the softmax actor, the
+``FourierBasis``, and :func:`linear_actor_critic_gradients`, the closed-form gradients that
+``ActorCriticLoss`` hands to autograd) on plain tensors, and applies the SGD step; it draws the
+same random numbers in the same order as the Collector engine, so on CPU both write the same
+episodes. ``numba`` (the CPU default, ``kernel=auto``) runs blocks of steps of one run at a time
+in one compiled kernel composed of the same rules written per element
+(:mod:`srs_torchrl.training.engines.pinball_ac_numba`): the same outcome in distribution.
 """
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 from srs_torchrl.agents.actor_critic_loss import ActorCriticLoss
 from srs_torchrl.agents.linear_actor_critic import linear_actor_critic_gradients, linear_values
 from srs_torchrl.agents.qtable import gumbel_max
 from srs_torchrl.envs.pinball import PinballEnv, executed_action, pinball_reward
+from srs_torchrl.training.checkpoint import NonFiniteError
 from srs_torchrl.training.engines.base import check_finite
 from srs_torchrl.training.engines.fused import FusedEngine
 from srs_torchrl.training.engines.fused_sarsa import common_unsupported
@@ -48,7 +53,10 @@ class FusedActorCriticEngine(FusedEngine):
         experiment: from :func:`build_experiment` (pinball, actor-critic; see :func:`ac_fused_unsupported`).
         episodes: the episode budget of every run.
         logger, log_interval, progress: see :class:`OnPolicyEngine`.
-        kernel: ``auto`` or ``torch`` (the torch ops; the physics is compiled, numba on CPU).
+        kernel: ``torch`` (the torch ops; the physics is compiled, numba on CPU: byte-identical
+            to the Collector engine), ``numba`` (one compiled kernel per block of steps of each run:
+            the same outcome in distribution, several times faster) or ``auto`` (numba where
+            :func:`numba_kernel_unsupported` allows it, else torch).
         compile: accepted for the config's sake.
 
     Examples:
@@ -61,10 +69,6 @@ class FusedActorCriticEngine(FusedEngine):
     def __init__(self, experiment, episodes: int, logger=None, log_interval: int = 50, progress: bool = False,
                  kernel: str = "auto", compile: bool = False):
         super().__init__(experiment, episodes, logger, log_interval, progress)
-        if kernel == "numba":
-            raise ValueError("kernel=numba: the fused actor-critic engine has no numba kernel (its physics is "
-                             "numba already, env.backend); use kernel=auto or kernel=torch")
-        self.kernel_name = "torch"
         x = experiment
         self.basis, actor_head, critic_head = x.loss.linear_parts()
         self.theta, self.w = actor_head.weight, critic_head.weight
@@ -74,8 +78,18 @@ class FusedActorCriticEngine(FusedEngine):
         self.loss = x.loss
         self.start_state = torch.zeros(4, dtype=torch.float64)
         self.start_state[:2] = self.base.starts[0]
+        from srs_torchrl.training.engines.pinball_ac_numba import numba_kernel_unsupported
+
+        why = numba_kernel_unsupported(self)
+        if kernel == "numba" and why is not None:
+            raise ValueError(f"kernel=numba cannot run this job: {why}; use kernel=torch (or kernel=auto)")
+        self.kernel_name = "numba" if why is None and kernel in ("auto", "numba") else "torch"
+        if self.kernel_name == "numba":
+            self._numba_setup()
 
     def _start(self, fresh: bool) -> None:
+        if self.kernel_name == "numba":
+            return self._start_numba(fresh)
         n = self.n_envs
         self.s = self.start_state.expand(n, 4).clone()
         self.features = self.basis(self.s)
@@ -95,6 +109,8 @@ class FusedActorCriticEngine(FusedEngine):
         self.base.rng.set_state(state["env_rng"])
 
     def _iterate(self) -> bool:
+        if self.kernel_name == "numba":
+            return self._iterate_numba()
         idx, n, base = self.idx, self.n_envs, self.base
         u_noise, random_action = base.noise_draws()
         # The policy's two draws of the Collector engine: a_{t+1} at the next state, then a fresh a'.
@@ -150,3 +166,113 @@ class FusedActorCriticEngine(FusedEngine):
             self.continue_episodes(steps, ep_ret, ep_env_ret, node, count, phi_next)
             return False
         return self.end_episodes(done, terminated, steps, ep_ret, ep_env_ret, node, count, phi_next)
+
+    # -- kernel=numba ---------------------------------------------------------------------------
+    def _numba_setup(self) -> None:
+        """The constant arrays of the numba kernel: map, shaping tables, basis, learner."""
+        from srs_torchrl.envs.pinball import ACTION_EFFECTS
+        from srs_torchrl.envs.pinball_numba import PinballKernel
+        from srs_torchrl.training.engines import pinball_ac_numba as nk
+
+        base, sh, basis = self.base, self.shaping, self.basis
+        phys = base.kernel if base.kernel is not None else PinballKernel(base.map, ACTION_EFFECTS)
+        self._phys = (phys.effects, phys.bbox, phys.edges, phys.n_edges, phys.r, phys.target[0], phys.target[1],
+                      phys.target_radius, base.reward_mode == "paper")
+        if sh is not None:
+            centres = sh.centres.detach().cpu().contiguous()
+            k = centres.shape[1]
+            radius = sh.achiever.radius.detach().cpu().to(centres.dtype)
+            rows = radius.shape[0] if radius.ndim == 2 else 1
+            radius2 = torch.broadcast_to(radius ** 2, (rows, k)).contiguous()
+            idx = sh.achiever.indices if sh.achiever.indices is not None else list(range(base.state.shape[-1]))
+            partial = sh.requires is not None
+            requires = sh.requires.cpu().contiguous() if partial else torch.zeros(1, 1, dtype=torch.int64)
+            self._shape_args = (True, centres.numpy(), radius2.numpy(), sh.valid.cpu().contiguous().numpy(),
+                                sh.successors.cpu().contiguous().numpy(), requires.numpy(), partial,
+                                np.asarray(idx, dtype=np.int64), nk.POTENTIAL_KINDS[type(sh.potential).__name__],
+                                float(sh.potential.eta), float(sh.gamma), sh.terminal_potential == "zero")
+        else:
+            z = np.zeros((1, 1))
+            self._shape_args = (False, z.astype(np.float32)[:, :, None], z.astype(np.float32), z.astype(np.bool_),
+                                np.zeros((1, 1, 1), np.bool_), z.astype(np.int64), False, np.zeros(1, np.int64), 0,
+                                0.0, 0.0, True)
+        self._basis_args = (basis.low.double().cpu().numpy().copy(), basis.scale.double().cpu().numpy().copy(),
+                            int(basis.order))
+        self._learner_args = (float(self.loss.gamma), self.actor_lr, self.critic_lr, self.loss.variant == "paper",
+                              bool(self.loss.normalize_step))
+
+    def _numba_features(self, state: np.ndarray) -> np.ndarray:
+        from srs_torchrl.training.engines.pinball_ac_numba import fourier_features
+
+        f = self.basis.num_features
+        out, scratch = np.empty(f), [np.empty(f) for _ in range(4)]
+        fourier_features(np.ascontiguousarray(state, dtype=np.float64), *self._basis_args, out, *scratch,
+                         np.empty(self.basis.order + 1), np.empty(self.basis.order + 1))
+        return out
+
+    def _start_numba(self, fresh: bool) -> None:
+        from srs_torchrl.training.engines.pinball_ac_numba import start_actions
+
+        n = self.n_envs
+        self.s = self.start_state.expand(n, 4).clone()
+        self.start_features = self._numba_features(self.start_state.numpy())
+        self.features = torch.from_numpy(np.tile(self.start_features, (n, 1)))  # float64 [n, F]
+        self.a = torch.zeros(n, dtype=torch.long)
+        if fresh:  # a_0 at the reset state, one uniform per run
+            u = torch.rand(n, dtype=torch.float64)
+            start_actions(self.idx.numpy(), self.theta.detach().numpy(), self.features.numpy(), u.numpy(),
+                          self.a.numpy(), np.empty(self.base.n_actions))
+
+    def _iterate_numba(self) -> bool:
+        from srs_torchrl.training.engines.pinball_ac_numba import ERROR_NAMES, ac_block, block_steps
+
+        base, m = self.base, self.idx.shape[0]
+        k = block_steps(m)
+        # The block's random numbers, drawn with torch (the checkpointed RNG states): the action
+        # noise from the env's generator, the two policy draws of each step from the global one.
+        if base.noise > 0.0:
+            u_noise = torch.rand((m, k), generator=base.rng, dtype=torch.float64).numpy()
+            random_action = torch.randint(0, base.n_actions, (m, k), generator=base.rng).numpy()
+        else:
+            u_noise, random_action = np.zeros((m, 0)), np.zeros((m, 0), dtype=np.int64)
+        u_policy = torch.rand((m, k, 2), dtype=torch.float64).numpy()
+        log = self.episode_log
+        out = np.zeros(7)
+        max_steps = 0 if self.max_steps is None else int(self.max_steps)
+        ac_block(k, self.episodes, self.idx.numpy(), self.theta.detach().numpy(), self.w.detach().numpy(),
+                 self.s.numpy(), self.a.numpy(), self.features.numpy(), self.node.numpy(), self.count.numpy(),
+                 self.phi.numpy(), self.steps.numpy(), self.ep_ret.numpy(), self.ep_env_ret.numpy(),
+                 self.episodes_done.numpy(), float(base.noise), u_noise, random_action, u_policy,
+                 *self._phys, max_steps, *self._shape_args,
+                 *(t.numpy() for t in self._initial_rows()),
+                 *self._basis_args, self.start_state.numpy(), self.start_features, *self._learner_args,
+                 log.data["steps"].numpy(), log.data["terminated"].numpy(), log.data["env_return"].numpy(),
+                 log.data["shaped_return"].numpy(), log.data["subgoals"].numpy(), log.filled.numpy(), out)
+        steps = int(out[0])
+        self.stats.env_steps += steps
+        if self.logger is not None:
+            self.stats.td_error_sum += float(out[2])
+            self.stats.td_error_count += steps
+        self._episodes_ended(int(out[1]))
+        if out[3] != 0.0:
+            run, pos = int(out[4]), int(out[6])
+            step = int(log.data["steps"][run, : int(log.filled[run])].sum()) + int(self.steps[pos])
+            raise NonFiniteError(f"non-finite {ERROR_NAMES[int(out[3])]} ({out[5]}) at step {step} of run {run}; "
+                                 "the last good checkpoint is kept")
+        keep = self.episodes_done < self.episodes
+        if bool(keep.all()):
+            return False
+        if not bool(keep.any()):
+            return True
+        for name in self.STATE:
+            setattr(self, name, getattr(self, name)[keep].contiguous())
+        if self.shaping is not None:
+            self._rows()
+        return False
+
+    def _initial_rows(self):
+        """Per env (all ``n``): node, count and Phi of the reset state's history."""
+        if self.shaping is not None:
+            return self.node0.contiguous(), self.count0.contiguous(), self.phi0.contiguous()
+        z = torch.zeros(self.n_envs, dtype=torch.long)
+        return z, z, torch.zeros(self.n_envs, dtype=torch.float32)
