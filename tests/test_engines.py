@@ -68,7 +68,7 @@ def test_pinball_identical_with_a_subgoal_at_the_start(tmp_path):
     sg.write_text("series,order,x,y,radius\n1,1,0.2,0.9,0.04\n1,2,0.5,0.5,0.1\n")
     common = ["env=pinball", "runs=2", "episodes=3", "shaping=hsrs", f"shaping.subgoals={sg}", "env.map=empty",
               "env.max_steps=1500"]
-    fused = episodes_csv(tmp_path, "fused", *common, "engine=fused")
+    fused = episodes_csv(tmp_path, "fused", *common, "engine=fused", "kernel=torch")  # numba: same in distribution
     assert fused == episodes_csv(tmp_path, "collector", *common, "engine=collector")
     rows = [r.split(",") for r in fused.decode().splitlines()[1:]]
     assert len(rows) == 2 * 3 and all(int(r[7]) >= 1 for r in rows)
@@ -145,7 +145,7 @@ def test_the_episode_log_is_preallocated_and_nothing_grows_per_step(tmp_path, en
 ])
 def test_pinball_fused_and_collector_write_byte_identical_episodes(tmp_path, overrides):
     common = ["env=pinball", "runs=1", "episodes=3", *overrides]  # runs=1: one run per human series (10)
-    fused = episodes_csv(tmp_path, "fused", *common, "engine=fused")
+    fused = episodes_csv(tmp_path, "fused", *common, "engine=fused", "kernel=torch")  # kernel=numba: tests/test_pinball_kernel.py
     assert fused == episodes_csv(tmp_path, "collector", *common, "engine=collector")
     rows = [r.split(",") for r in fused.decode().splitlines()[1:]]
     assert len(rows) == 3 * len({r[0] for r in rows}) >= 15
