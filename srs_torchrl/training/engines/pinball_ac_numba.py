@@ -164,11 +164,22 @@ def _ac_update(th, wv, phi, a, a_prime, logits, pi, value, v_next, reward, termi
         pi[b] = actor_lr * k * signal * ((1.0 if b == a else 0.0) - pi[b] / total)
     dq = critic_lr * k * td
     col = a if paper else 0
-    for f in range(n_f):
-        x = phi[f]
-        for b in range(n_a):
-            th[f, b] += x * pi[b]
-        wv[f, col] += x * dq
+    if n_a == 5:  # pinball's actions: the coefficients in registers
+        c0, c1, c2, c3, c4 = pi[0], pi[1], pi[2], pi[3], pi[4]
+        for f in range(n_f):
+            x = phi[f]
+            th[f, 0] += x * c0
+            th[f, 1] += x * c1
+            th[f, 2] += x * c2
+            th[f, 3] += x * c3
+            th[f, 4] += x * c4
+            wv[f, col] += x * dq
+    else:
+        for f in range(n_f):
+            x = phi[f]
+            for b in range(n_a):
+                th[f, b] += x * pi[b]
+            wv[f, col] += x * dq
     return td
 
 
@@ -287,19 +298,40 @@ def _ac_block(K, budget, idx, theta, w, s, a, feat, node, count, phi, steps, ep_
             # -- the learner: features, a' (stream) and a fresh a' (truncation), the update --------
             s2[0], s2[1], s2[2], s2[3] = qx, qy, qvx, qvy
             fourier_features(s2, low, scale, order, fnext, re, im, re2, im2, pc, ps)
-            for b in range(n_a):
-                lg_s[b] = 0.0
-                lg_n[b] = 0.0
-            value = 0.0
             col = act if paper else 0
-            for f in range(n_f):
-                x = ph[f]
-                y = fnext[f]
+            value = 0.0
+            if n_a == 5:  # pinball's actions: scalar accumulators (no stores inside the loop)
+                s0 = s1 = s2_ = s3 = s4 = 0.0
+                n0 = n1 = n2 = n3 = n4 = 0.0
+                for f in range(n_f):
+                    x = ph[f]
+                    y = fnext[f]
+                    t0, t1, t2, t3, t4 = th[f, 0], th[f, 1], th[f, 2], th[f, 3], th[f, 4]
+                    s0 += x * t0
+                    s1 += x * t1
+                    s2_ += x * t2
+                    s3 += x * t3
+                    s4 += x * t4
+                    n0 += y * t0
+                    n1 += y * t1
+                    n2 += y * t2
+                    n3 += y * t3
+                    n4 += y * t4
+                    value += x * wv[f, col]
+                lg_s[0], lg_s[1], lg_s[2], lg_s[3], lg_s[4] = s0, s1, s2_, s3, s4
+                lg_n[0], lg_n[1], lg_n[2], lg_n[3], lg_n[4] = n0, n1, n2, n3, n4
+            else:
                 for b in range(n_a):
-                    t = th[f, b]
-                    lg_s[b] += x * t
-                    lg_n[b] += y * t
-                value += x * wv[f, col]
+                    lg_s[b] = 0.0
+                    lg_n[b] = 0.0
+                for f in range(n_f):
+                    x = ph[f]
+                    y = fnext[f]
+                    for b in range(n_a):
+                        t = th[f, b]
+                        lg_s[b] += x * t
+                        lg_n[b] += y * t
+                    value += x * wv[f, col]
             if done:  # the stream's next state is the reset state
                 for b in range(n_a):
                     lg_st[b] = 0.0
