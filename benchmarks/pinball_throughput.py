@@ -2,6 +2,17 @@
 
     python benchmarks/pinball_throughput.py [--seconds 20] [--envs 100 400] [--estimate-seconds 10]
                                             [--profile-envs 400] [--profile-seconds 10]
+    python benchmarks/pinball_throughput.py --jobs [--job-runs 100] [--job-episodes 5]
+                                            [--torch-episodes 1] [--processes 1 2]
+
+``--jobs``: whole jobs of the real entry point instead (``python -m srs_torchrl.train env=pinball
+shaping=hsrs runs=R episodes=E kernel=K`` in subprocesses under ``/usr/bin/time``: the episode
+log, the progress bar, TensorBoard and checkpoints every 120 s all on), run to their end: for
+``kernel=numba`` one job alone and then two at once (two processes, seeds 0 and 1: both cores,
+as a 2-job joblib multirun runs them), and ``kernel=torch`` alone (``--torch-episodes``, a shorter
+budget: the same batch, about 4 times slower). Each job's env steps/s, full-batch throughput and
+tail ratio come from its ``summary.json``, its peak RSS from ``time``; the two-process line gives
+the aggregate (both jobs' env steps over the wall time of the pair).
 
 Prints JSON: env steps per second (including the actor-critic update) of the one-run loop of
 ``pinball_reference_loop.py`` (the way the paper's code ran) and of ``srs_torchrl`` at each
@@ -22,7 +33,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
+import subprocess
 import sys
+import tempfile
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -166,8 +180,61 @@ def estimate(sps: dict, mean_steps: float = ASSUMED_MEAN_STEPS) -> dict:
                 sum(EPISODES * mean_steps * n for _, _, _, n in COMPARISON) / sps["numpy_one_run"] / 3600, 1)}
 
 
+def train_job(*overrides: str) -> subprocess.Popen:
+    """Starts ``python -m srs_torchrl.train env=pinball shaping=hsrs *overrides`` under ``time``."""
+    job = Path(tempfile.mkdtemp()) / "job"
+    cmd = ["/usr/bin/time", "-f", "%e %M", sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", "env=pinball",
+           "shaping=hsrs", *overrides, f"hydra.run.dir={job}"]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p.job, p.cmd = job, " ".join(cmd[3:])
+    return p
+
+
+def job_result(p: subprocess.Popen) -> dict:
+    _, err = p.communicate()
+    if p.returncode != 0:
+        raise RuntimeError(err[-3000:])
+    wall, rss_kb = err.strip().splitlines()[-1].split()
+    s = json.loads((p.job / "summary.json").read_text())
+    shutil.rmtree(p.job.parent, ignore_errors=True)
+    keys = ("engine", "env_steps", "wall_s", "steps_per_second", "full_batch_steps_per_second", "tail_ratio",
+            "n_envs")
+    return {**{k: s.get(k) for k in keys}, "process_wall_s": float(wall), "peak_rss_mb": round(int(rss_kb) / 1024, 1),
+            "command": p.cmd}
+
+
+def whole_jobs(args) -> dict:
+    """The ``--jobs`` measurements (see the module docstring)."""
+    out = {}
+    common = [f"runs={args.job_runs}", "threads=1"]
+    if 1 in args.processes:
+        out["numba_one_process"] = job_result(train_job(*common, f"episodes={args.job_episodes}", "kernel=numba"))
+        print(json.dumps({"numba_one_process": out["numba_one_process"]}), flush=True)
+    if 2 in args.processes:
+        t0 = time.perf_counter()
+        pair = [train_job(*common, f"episodes={args.job_episodes}", "kernel=numba", f"seed={seed}") for seed in (0, 1)]
+        jobs = [job_result(p) for p in pair]
+        wall = time.perf_counter() - t0
+        out["numba_two_processes"] = {
+            "jobs": jobs, "pair_wall_s": round(wall, 1),
+            "aggregate_steps_per_second": sum(j["env_steps"] for j in jobs) / max(j["process_wall_s"] for j in jobs),
+            "aggregate_engine_steps_per_second": sum(j["steps_per_second"] for j in jobs)}
+        print(json.dumps({"numba_two_processes": out["numba_two_processes"]}), flush=True)
+    if args.torch_episodes > 0:
+        out["torch_one_process"] = job_result(train_job(*common, f"episodes={args.torch_episodes}", "kernel=torch"))
+        print(json.dumps({"torch_one_process": out["torch_one_process"]}), flush=True)
+    if "numba_one_process" in out and "torch_one_process" in out:
+        out["numba_vs_torch"] = out["numba_one_process"]["steps_per_second"] / out["torch_one_process"]["steps_per_second"]
+    return out
+
+
 def main():
     p = argparse.ArgumentParser()
+    p.add_argument("--jobs", action="store_true", help="whole train jobs, kernel=numba vs kernel=torch (see above)")
+    p.add_argument("--job-runs", type=int, default=100, help="--jobs: runs per series (envs = 10 x runs)")
+    p.add_argument("--job-episodes", type=int, default=5, help="--jobs: the numba jobs' episode budget")
+    p.add_argument("--torch-episodes", type=int, default=1, help="--jobs: the torch job's budget (0 skips it)")
+    p.add_argument("--processes", type=int, nargs="+", default=[1, 2], help="--jobs: 1 (one job), 2 (two at once)")
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--envs", type=int, nargs="+", default=[100, 400])
     p.add_argument("--estimate-seconds", type=float, default=10.0,
@@ -177,6 +244,10 @@ def main():
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
+    if args.jobs:
+        out = {**run_header(), **whole_jobs(args), "loadavg_after": [round(x, 2) for x in os.getloadavg()]}
+        print(json.dumps(out, indent=1))
+        return
     out = {**run_header(), "seconds": args.seconds}
     t_all = time.perf_counter()
     out["numpy_one_run"] = numpy_one_run(args.seconds)
