@@ -206,7 +206,7 @@ def job_result(p: subprocess.Popen) -> dict:
 def whole_jobs(args) -> dict:
     """The ``--jobs`` measurements (see the module docstring)."""
     out = {}
-    common = [f"runs={args.job_runs}", "threads=1"]
+    common = [f"runs={args.job_runs}", "threads=1", *args.extra]
     if 1 in args.processes:
         out["numba_one_process"] = job_result(train_job(*common, f"episodes={args.job_episodes}", "kernel=numba"))
         print(json.dumps({"numba_one_process": out["numba_one_process"]}), flush=True)
@@ -235,6 +235,7 @@ def main():
     p.add_argument("--job-episodes", type=int, default=5, help="--jobs: the numba jobs' episode budget")
     p.add_argument("--torch-episodes", type=int, default=1, help="--jobs: the torch job's budget (0 skips it)")
     p.add_argument("--processes", type=int, nargs="+", default=[1, 2], help="--jobs: 1 (one job), 2 (two at once)")
+    p.add_argument("--extra", nargs="*", default=[], help="--jobs: more overrides, e.g. experiment=pinball_authors")
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--envs", type=int, nargs="+", default=[100, 400])
     p.add_argument("--estimate-seconds", type=float, default=10.0,
