@@ -216,7 +216,7 @@ def test_the_nan_stop_names_the_run_before_its_update_and_keeps_the_last_checkpo
     with pytest.raises(NonFiniteError, match=r"non-finite td_error \(nan\) at step \d+ of run 4; the last good"):
         engine.run(checkpointer)
     assert torch.equal(engine.theta.detach()[4], before["theta"])  # its update was not applied
-    assert checkpointer.load()["stats"]["iterations"] == 2
+    assert checkpointer.load()["stats"]["iterations"] == 2 * nk.block_steps(10)  # batched steps of two blocks
 
 
 def test_non_finite_values_stop_loudly_through_the_entry_point(tmp_path):

@@ -237,7 +237,7 @@ class FusedActorCriticEngine(FusedEngine):
             u_noise, random_action = np.zeros((m, 0)), np.zeros((m, 0), dtype=np.int64)
         u_policy = torch.rand((m, k, 2), dtype=torch.float64).numpy()
         log = self.episode_log
-        out = np.zeros(7)
+        out = np.zeros(8)
         max_steps = 0 if self.max_steps is None else int(self.max_steps)
         ac_block(k, self.episodes, self.idx.numpy(), self.theta.detach().numpy(), self.w.detach().numpy(),
                  self.s.numpy(), self.a.numpy(), self.features.numpy(), self.node.numpy(), self.count.numpy(),
@@ -250,6 +250,7 @@ class FusedActorCriticEngine(FusedEngine):
                  log.data["shaped_return"].numpy(), log.data["subgoals"].numpy(), log.filled.numpy(), out)
         steps = int(out[0])
         self.stats.env_steps += steps
+        self.stats.iterations += max(int(out[7]), 1) - 1  # batched steps (the loop adds the last one)
         if self.logger is not None:
             self.stats.td_error_sum += float(out[2])
             self.stats.td_error_count += steps
@@ -257,8 +258,7 @@ class FusedActorCriticEngine(FusedEngine):
         if out[3] != 0.0:
             run, pos = int(out[4]), int(out[6])
             step = int(log.data["steps"][run, : int(log.filled[run])].sum()) + int(self.steps[pos])
-            raise NonFiniteError(f"non-finite {ERROR_NAMES[int(out[3])]} ({out[5]}) at step {step} of run {run}; "
-                                 "the last good checkpoint is kept")
+            raise NonFiniteError(f"non-finite {ERROR_NAMES[int(out[3])]} ({out[5]}) at step {step} of run {run}")
         keep = self.episodes_done < self.episodes
         if bool(keep.all()):
             return False

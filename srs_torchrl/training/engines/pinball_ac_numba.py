@@ -205,7 +205,8 @@ def _ac_block(K, budget, idx, theta, w, s, a, feat, node, count, phi, steps, ep_
     at the stream's next state, a fresh one at ``s'`` after a truncation), the update, the
     episode log and the reset. ``out``: env steps, episodes ended, sum of |TD error|, then on a
     non-finite reward or TD error (the step is not applied and the kernel returns): its code
-    (:data:`ERROR_NAMES`), the run, the value.
+    (:data:`ERROR_NAMES`), the run, the value, the run's position; last, the batched steps done
+    (the most steps any run made in this block).
     """
     m = idx.shape[0]
     n_f = feat.shape[1]
@@ -227,6 +228,7 @@ def _ac_block(K, budget, idx, theta, w, s, a, feat, node, count, phi, steps, ep_
     env_steps = 0
     ended = 0
     td_sum = 0.0
+    max_j = 0
     f32 = np.float32
     for ri in range(m):
         e = idx[ri]
@@ -242,6 +244,7 @@ def _ac_block(K, budget, idx, theta, w, s, a, feat, node, count, phi, steps, ep_
         act = a[ri]
         nd, cnt, pot = node[ri], count[ri], phi[ri]
         st, ret, env_ret, done_eps = steps[ri], ep_ret[ri], ep_env_ret[ri], episodes_done[ri]
+        run_steps = 0
         for j in range(K):
             if done_eps >= budget:
                 break
@@ -358,6 +361,7 @@ def _ac_block(K, budget, idx, theta, w, s, a, feat, node, count, phi, steps, ep_
                            critic_lr, paper, normalize)
             td_sum += abs(td)
             env_steps += 1
+            run_steps += 1
             ret = ret + shaped
             env_ret = env_ret + reward
             if done:
@@ -390,12 +394,15 @@ def _ac_block(K, budget, idx, theta, w, s, a, feat, node, count, phi, steps, ep_
         a[ri] = act
         node[ri], count[ri], phi[ri] = nd, cnt, pot
         steps[ri], ep_ret[ri], ep_env_ret[ri], episodes_done[ri] = st, ret, env_ret, done_eps
+        if run_steps > max_j:
+            max_j = run_steps
         if out[3] != 0.0:
             out[6] = ri
             break
     out[0] += env_steps
     out[1] += ended
     out[2] += td_sum
+    out[7] = max_j
 
 
 def _start_actions(idx, theta, feat, u, a, tmp):  # pragma: no cover - compiled
