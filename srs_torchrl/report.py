@@ -509,7 +509,7 @@ def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
         for lab, m in dom["methods"].items():
             by_method.setdefault(m["method"], []).append(m)
         if any(len({m["eta"] for m in ms}) > 1 for ms in by_method.values()):
-            fig, axes = plt.subplots(1, len(dom["thresholds"]), figsize=(3.2 * len(dom["thresholds"]), 3))
+            fig, axes = plt.subplots(1, len(dom["thresholds"]), figsize=(3.2 * len(dom["thresholds"]), 3.2))
             for i, (axk, thr) in enumerate(zip(np.atleast_1d(axes), dom["thresholds"])):
                 for method, ms in by_method.items():
                     ms = sorted(ms, key=lambda m: m["eta"])
@@ -517,7 +517,7 @@ def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
                     means = [m["ttt"][f"{thr:g}"]["capped"][0] for m in ms]
                     axk.plot([m["eta"] for m in ms], means, "o-", label=method)
                 axk.set(xscale="log", xlabel="eta", title=f"{cmp} {thr:g}")
-            written.append(_save_panels(plt, fig, axes, f"time to threshold ({unit}s, never = budget)",
+            written.append(_save_panels(plt, fig, axes, f"{unit}s to threshold\n(never reached = budget)",
                                         out / f"eta_grid_{env}.png"))
 
     fr = [j for j in jobs if j.env == "fourrooms" and (j.path / "subgoals.csv").is_file()]
