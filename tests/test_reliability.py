@@ -10,12 +10,12 @@ import pytest
 from entrypoints import finished_job, start_and_stop, train
 
 JOB = ["runs=1", "episodes=20", "env.max_steps=100", "progress=false", "logger=none"]
-#: The guarantees hold on both engines and both fused kernels; each job lasts a few seconds there.
+#: The guarantees hold on both engines; each job lasts a few seconds there. (The fused engine's
+#: torch kernel shares its checkpoint code with the numba one: ``tests/test_sarsa_numba.py``
+#: resumes it in process.)
 ENGINE_JOBS = {"collector": [*JOB, "engine=collector"],
                "fused": ["runs=1", "episodes=3000", "env.max_steps=1000", "progress=false", "logger=none",
-                         "engine=fused", "kernel=numba"],
-               "fused_torch": ["runs=1", "episodes=400", "env.max_steps=100", "progress=false", "logger=none",
-                               "engine=fused", "kernel=torch"]}
+                         "engine=fused", "kernel=numba"]}
 
 
 def start(job: Path, sig, engine_job=JOB) -> subprocess.Popen:

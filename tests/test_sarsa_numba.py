@@ -142,3 +142,39 @@ def test_a_non_finite_update_stops_before_it_is_applied(tmp_path):
         engine.run()
     assert not bool(torch.isnan(x.loss.qtable.table).any())  # the NaN update was not written
     assert not math.isnan(engine.episode_log.data["shaped_return"].sum().item())
+
+
+@pytest.mark.parametrize("kernel", ["numba", "torch"])
+def test_a_job_resumed_from_its_state_continues_bit_for_bit(tmp_path, kernel):
+    """Stopped after some iterations, its state_dict loaded into a fresh engine, a job ends with
+    the episodes of an uninterrupted one (the SIGKILL tests do this through the command line)."""
+    overrides = ["env.max_steps=150", "env.goal=40", "runs=2", "episodes=30"]
+
+    def engine():
+        cfg = config(tmp_path, *overrides)
+        torch.manual_seed(0)
+        return FusedSARSAEngine(build_experiment(cfg), cfg.episodes, kernel=kernel)
+
+    full = engine().run().columns()
+
+    class Stop(Exception):
+        pass
+
+    e = engine()
+    iterate, calls = e._iterate, []
+
+    def stop_after_some():
+        calls.append(1)
+        if len(calls) > stop:
+            raise Stop
+        return iterate()
+
+    stop = 20 if kernel == "numba" else 20 * FusedSARSAEngine.BLOCK  # (numba: a call is a block of steps)
+    e._iterate = stop_after_some
+    with pytest.raises(Stop):
+        e.run()
+    state = e.state_dict()
+    assert 0 < int(state["episode_log"]["filled"].sum()) < 20 * 30
+    resumed = engine().run(resume=state).columns()
+    for k in full:
+        assert torch.equal(full[k], resumed[k]), k
