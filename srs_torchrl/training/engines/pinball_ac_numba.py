@@ -35,6 +35,7 @@ import numpy as np
 import torch
 
 from srs_torchrl.envs.pinball_numba import ball_step, numba_available
+from srs_torchrl.training.engines.numba_episode_log import write_episode
 
 try:
     from numba import njit
@@ -116,8 +117,8 @@ def _fourier_features(s, low, scale, order, out, re, im, re2, im2, pc, ps):  # p
         out[0] = 1.0
 
 
-def _softmax_sample(logits, u, tmp):  # pragma: no cover - compiled
-    """An index drawn from ``softmax(logits)`` with the uniform ``u`` in [0, 1) (inverse CDF)."""
+def _softmax_weights(logits, out):  # pragma: no cover - compiled
+    """``out = exp(logits - max(logits))``; returns their sum (the softmax is ``out / sum``)."""
     n = logits.shape[0]
     mx = logits[0]
     for b in range(1, n):
@@ -125,9 +126,15 @@ def _softmax_sample(logits, u, tmp):  # pragma: no cover - compiled
             mx = logits[b]
     total = 0.0
     for b in range(n):
-        tmp[b] = math.exp(logits[b] - mx)
-        total += tmp[b]
-    threshold = u * total
+        out[b] = math.exp(logits[b] - mx)
+        total += out[b]
+    return total
+
+
+def _softmax_sample(logits, u, tmp):  # pragma: no cover - compiled
+    """An index drawn from ``softmax(logits)`` with the uniform ``u`` in [0, 1) (inverse CDF)."""
+    n = logits.shape[0]
+    threshold = u * _softmax_weights(logits, tmp)
     c = 0.0
     for b in range(n):
         c += tmp[b]
@@ -152,14 +159,7 @@ def _ac_update(th, wv, phi, a, a_prime, logits, pi, value, v_next, reward, termi
             sq += phi[f] * phi[f]
         k = 1.0 / max(math.sqrt(sq), 2.2250738585072014e-308)
     signal = value if paper else td
-    mx = logits[0]
-    for b in range(1, n_a):
-        if logits[b] > mx:
-            mx = logits[b]
-    total = 0.0
-    for b in range(n_a):
-        pi[b] = math.exp(logits[b] - mx)
-        total += pi[b]
+    total = _softmax_weights(logits, pi)
     for b in range(n_a):  # pi becomes -lr * dloss/dlogits = lr k G (1[b = a] - pi_b)
         pi[b] = actor_lr * k * signal * ((1.0 if b == a else 0.0) - pi[b] / total)
     dq = critic_lr * k * td
@@ -185,6 +185,7 @@ def _ac_update(th, wv, phi, a, a_prime, logits, pi, value, v_next, reward, termi
 
 if njit is not None:
     fourier_features = njit(cache=True, nogil=True)(_fourier_features)
+    _softmax_weights = njit(cache=True, nogil=True)(_softmax_weights)  # called by the two below
     softmax_sample = njit(cache=True, nogil=True)(_softmax_sample)
     ac_update = njit(cache=True, nogil=True)(_ac_update)
 else:  # pragma: no cover
@@ -365,13 +366,8 @@ def _ac_block(K, budget, idx, theta, w, s, a, feat, node, count, phi, steps, ep_
             ret = ret + shaped
             env_ret = env_ret + reward
             if done:
-                col_e = done_eps
-                log_steps[e, col_e] = st
-                log_term[e, col_e] = 1 if reached else 0
-                log_env[e, col_e] = env_ret
-                log_shaped[e, col_e] = ret
-                log_sub[e, col_e] = new_cnt if shaped_on else 0
-                filled[e] = col_e + 1
+                write_episode(log_steps, log_term, log_env, log_shaped, log_sub, filled, e, done_eps, st, reached,
+                              env_ret, ret, new_cnt if shaped_on else 0)
                 done_eps += 1
                 ended += 1
                 st = 0

@@ -34,6 +34,8 @@ import math
 import numpy as np
 import torch
 
+from srs_torchrl.training.engines.numba_episode_log import write_episode
+
 try:  # numba is a dependency; the guard only keeps the torch kernel usable without it
     from numba import njit
 except ImportError:  # pragma: no cover
@@ -175,12 +177,8 @@ def _sarsa_block(n_steps, table, env_of, s, a, node, count, phi, steps, ep_ret, 
             k += 1
             if done:
                 e = episodes_done[i]
-                log_steps[r, e] = st
-                log_term[r, e] = 1 if term else 0
-                log_env_ret[r, e] = eer
-                log_shaped_ret[r, e] = er
-                log_subgoals[r, e] = c2 if shaped_on else 0
-                filled[r] = e + 1
+                write_episode(log_steps, log_term, log_env_ret, log_shaped_ret, log_subgoals, filled, r, e, st, term,
+                              eer, er, c2 if shaped_on else 0)
                 episodes_done[i] = e + 1
                 out[2] += 1.0
                 st, er, eer = 0, zero, zero
