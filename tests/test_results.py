@@ -10,6 +10,7 @@ from the jobs it claims to come from.
 from __future__ import annotations
 
 import csv
+import gzip
 import json
 import math
 from pathlib import Path
@@ -24,11 +25,14 @@ FOLDERS = sorted(p.parent for p in RESULTS.glob("*/time_to_threshold.csv"))
 
 
 def _jobs(folder: Path):
-    for summary in sorted((folder / "jobs").glob("*/summary.json")):
+    """Each committed job's config and summary (``summary.json``, or gzipped where a folder holds
+    many jobs: docs/results stays under 5 MB)."""
+    for summary in sorted(p for p in (folder / "jobs").glob("*/summary.json*") if p.suffix in (".json", ".gz")):
         cfg = yaml.safe_load((summary.parent / "config.yaml").read_text())
         sh = cfg["shaping"]
         method = "nrs_authors" if sh["name"] == "nrs" and sh.get("variant", "paper") == "authors" else sh["name"]
-        yield cfg, method, float(sh.get("eta", 0.0)), json.loads(summary.read_text())
+        text = gzip.decompress(summary.read_bytes()).decode() if summary.suffix == ".gz" else summary.read_text()
+        yield cfg, method, float(sh.get("eta", 0.0)), json.loads(text)
 
 
 def _mean_sd(xs):
