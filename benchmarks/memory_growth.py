@@ -1,17 +1,21 @@
 """Memory of a long job: RSS growth after the first 1000 iterations (issue: the main job runs out of memory).
 
     python benchmarks/memory_growth.py fourrooms [--runs 100] [--iterations 50000] [--engine fused]
-    python benchmarks/memory_growth.py pickplace [--cycles 40]
+    python benchmarks/memory_growth.py pickplace [--cycles 40] [--diagnose] [agent.buffer_size=2000 ...]
 
 Runs the job's real engine in this process (four-rooms: the default fused engine or
 ``--engine collector``, with the TensorBoard logger and checkpoints on; pick-and-place: the DDPG
 epochs trainer) and samples the process's RSS (``/proc/self/statm``) every 100 iterations
 (pick-and-place: every cycle). Prints JSON: RSS after the warm-up, at the end, the growth, and
-the peak (``ru_maxrss``).
+the peak (``ru_maxrss``). Extra arguments are Hydra overrides of the job (pick-and-place).
+``--diagnose`` (pick-and-place) also records, every cycle, the replay buffer's length, the gc's
+live objects and live torch tensors, and diffs two ``tracemalloc`` snapshots (after warm-up and
+at the end) by line: what Python-level allocation grows between them.
 """
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import resource
@@ -82,17 +86,30 @@ def pickplace(args) -> dict:
     tmp = Path(tempfile.mkdtemp())
     cfg = compose_cfg("env=pickplace", "shaping=hsrs", f"runs={args.runs}", "epochs=1000", f"output_dir={tmp}",
                       "progress=false", "env.workers=2", "env.parallel=false", "agent.test_rollouts=2",
-                      "agent.cycles=10")  # 10 cycles an epoch: the epoch ends (tests, the epoch log) recur too
+                      "agent.cycles=10",  # 10 cycles an epoch: the epoch ends (tests, the epoch log) recur too
+                      *args.overrides)
     torch.manual_seed(0)
     x = build_experiment(cfg)
     ag = cfg.agent
     trainer = OffPolicyTrainer(x, cfg.epochs, ag.cycles, ag.rollouts_per_cycle, ag.batches, ag.test_rollouts)
-    samples = []
+    samples, diag, snaps = [], [], {}
     learn = trainer._learn
+    warmup = 10
+    if args.diagnose:
+        import tracemalloc
+
+        tracemalloc.start(8)
 
     def sampled():  # the trainer learns once per cycle (its agent.batches gradient steps)
         out = learn()
         samples.append((len(samples) + 1, rss_mb()))
+        if args.diagnose:
+            gc.collect()
+            objs = gc.get_objects()
+            tensors = sum(1 for o in objs if isinstance(o, torch.Tensor))
+            diag.append((len(samples), len(x.buffer), len(objs), tensors))
+            if len(samples) in (warmup, args.cycles):
+                snaps[len(samples)] = tracemalloc.take_snapshot()
         if len(samples) >= args.cycles:
             raise _Stop
         return out
@@ -104,8 +121,17 @@ def pickplace(args) -> dict:
         pass
     finally:
         x.env.close()
-    return {"job": f"pick-and-place {x.runs} runs x {x.workers} workers, cycles of {ag.batches} batches",
-            "samples": samples}
+    out = {"job": f"pick-and-place {x.runs} runs x {x.workers} workers, cycles of {ag.batches} batches, "
+                  f"buffer {ag.buffer_size} slots" + (f", overrides {args.overrides}" if args.overrides else ""),
+           "samples": samples}
+    if args.diagnose:
+        # (cycle, replay transitions per run, gc objects, torch tensors), every tenth cycle
+        out["buffer_objects_tensors"] = diag[:: max(1, len(diag) // 10)] + [diag[-1]]
+        if warmup in snaps and args.cycles in snaps:
+            top = snaps[args.cycles].compare_to(snaps[warmup], "lineno")[:8]
+            out["tracemalloc_growth_top"] = [f"{d.size_diff / 2**20:+.3f} MB {d.count_diff:+d} blocks "
+                                             f"{d.traceback[0].filename}:{d.traceback[0].lineno}" for d in top]
+    return out
 
 
 def main():
@@ -115,7 +141,9 @@ def main():
     p.add_argument("--iterations", type=int, default=50000)
     p.add_argument("--engine", default="fused")
     p.add_argument("--cycles", type=int, default=40)
-    args = p.parse_args()
+    p.add_argument("--diagnose", action="store_true", help="pickplace: buffer, gc and tensor counts, tracemalloc")
+    p.add_argument("overrides", nargs="*", help="pickplace: Hydra overrides of the job, e.g. agent.buffer_size=2000")
+    args = p.parse_intermixed_args()
     torch.set_num_threads(1)
     if args.runs is None:
         args.runs = 100 if args.domain == "fourrooms" else 2

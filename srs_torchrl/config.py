@@ -67,18 +67,20 @@ class PinballEnvConfig:
 
 @dataclass
 class PickPlaceEnvConfig:
-    """A gymnasium-robotics Fetch task made single-goal (``env=pickplace``; ``env=fetchreach``)."""
+    """A gymnasium-robotics Fetch task (``env=pickplace``; ``env=fetchpush``, ``env=fetchreach``):
+    multi-goal (the goal observed, hindsight replay possible) or made single-goal."""
 
     name: str = "pickplace"
     gym_id: str = "FetchPickAndPlace-v4"  # the gymnasium-robotics task
+    goal: str = "multi"  # multi: the env's own goal every episode, observed (authors' code) | single (paper's text)
     runs: int = 10  # the paper's 10 learnings per method (the root `runs` defaults to it)
     workers: int = 10  # env workers per run (the paper: ten workers)
     parallel: bool = True  # ParallelEnv (one process per env) | SerialEnv (this process)
     mp_start_method: Optional[str] = None  # ParallelEnv's start method; null = torchrl's default (spawn)
     max_steps: int = 50  # episode length (a truncation; the task never terminates)
     epochs: int = 200  # the paper's epoch budget of this domain (the root `epochs` defaults to it)
-    fix_goal: bool = True  # one goal per run (single-goal task)
-    fix_object: bool = True  # one object start per run
+    fix_goal: bool = True  # goal=single: one goal per run
+    fix_object: bool = True  # goal=single: one object start per run
     eta: float = 1.0  # HSRS/RSRS eta (paper: 1)
     nrs_eta: float = 1.0  # NRS eta (paper: 1)
     srs_potential: str = "learned"  # the potential of shaping=hsrs/rsrs in this domain (paper: learned)
@@ -114,7 +116,7 @@ class ActorCriticConfig:
 
 @dataclass
 class DDPGConfig:
-    """DDPG with the defaults of OpenAI Baselines' ``her`` (``DEFAULT_PARAMS``, no hindsight replay)."""
+    """DDPG with the defaults of OpenAI Baselines' ``her`` (``DEFAULT_PARAMS``), hindsight replay optional."""
 
     name: str = "ddpg"
     gamma: float = 0.98  # her: 1 - 1 / T, T = 50
@@ -137,6 +139,8 @@ class DDPGConfig:
     rollouts_per_cycle: int = 2  # 'rollout_batch_size': episodes of every env worker per cycle
     batches: int = 40  # 'n_batches' per cycle
     test_rollouts: int = 10  # 'n_test_rollouts': greedy episodes of every env worker per epoch
+    her: str = "none"  # 'replay_strategy': future | final | episode | none (HERReplayBuffer; needs env.goal=multi)
+    replay_k: int = 4  # 'replay_k': relabelled share of a batch 1 - 1 / (1 + k) (k = 4: 0.8)
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """The DDPG sanity check of the issue: the pick-and-place trainer learns single-goal FetchReach.
 
 Slow (about 10 minutes on 2 cores): ``python -m pytest -m slow tests/test_fetchreach_sanity.py``.
-It runs ``python -m srs_torchrl.train env=fetchreach`` as documented in
+It runs ``python -m srs_torchrl.train experiment=fetchreach_single_goal`` as documented in
 docs/benchmarks_pickplace.md and checks what is recorded there: every run's greedy test
 episodes reach the goal (test success rate >= 0.9) in every epoch from 12 (24,000 env steps
 per run) to 16.
@@ -20,7 +20,8 @@ pytest.importorskip("gymnasium_robotics")
 @pytest.mark.slow
 def test_ddpg_learns_single_goal_fetch_reach(tmp_path):
     job = tmp_path / "job"
-    r = subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", "env=fetchreach", "seed=0",
+    r = subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", "experiment=fetchreach_single_goal",
+                        "seed=0",
                         "progress=false", "logger=none", f"hydra.run.dir={job}"],
                        capture_output=True, text=True, timeout=3600)
     assert r.returncode == 0, r.stderr[-3000:]

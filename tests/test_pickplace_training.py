@@ -23,6 +23,7 @@ register_configs()
 TINY = ["runs=2", "epochs=1", "env.workers=2", "env.parallel=false", "agent.cycles=1", "agent.rollouts_per_cycle=1",
         "agent.batches=1", "agent.test_rollouts=1", "agent.buffer_size=1000", "agent.batch_size=64", "agent.hidden=16",
         "env.range_episodes=2"]
+SINGLE = ["env.goal=single", "agent.her=none"]  # the plain replay buffer (tests/test_pickplace_her.py: HER)
 
 
 def make(overrides=()):
@@ -37,12 +38,19 @@ def test_paper_defaults_compose():
         cfg = compose("config", overrides=["env=pickplace", "output_dir=/tmp/unused"])
     OmegaConf.resolve(cfg)
     assert cfg.agent.name == "ddpg" and cfg.shaping.potential == "learned" and cfg.shaping.eta == 1.0
-    assert (cfg.epochs, cfg.episodes, cfg.runs, cfg.env.workers, cfg.env.max_steps) == (200, None, 10, 10, 50)
+    # the authors' run: 6 workers of one env each, 200 epochs, multi-goal, HER 'future' k 4
+    assert (cfg.epochs, cfg.episodes, cfg.runs, cfg.env.workers, cfg.env.max_steps) == (200, None, 10, 6, 50)
+    assert (cfg.env.goal, cfg.agent.her, cfg.agent.replay_k) == ("multi", "future", 4)
     ag = cfg.agent
     assert (ag.gamma, ag.hidden, ag.layers, ag.polyak, ag.action_l2, ag.noise_eps, ag.random_eps) == (
         0.98, 256, 3, 0.95, 1.0, 0.2, 0.3)
-    assert (ag.cycles, ag.batches, ag.batch_size, ag.rollouts_per_cycle, ag.test_rollouts) == (50, 40, 256, 2, 10)
+    assert (ag.cycles, ag.batches, ag.batch_size, ag.rollouts_per_cycle, ag.test_rollouts) == (50, 40, 1536, 1, 10)
     assert list(cfg.env.metrics.thresholds) == [0.2, 0.4, 0.6, 0.8]
+    with initialize_config_dir(CONF_DIR, version_base="1.3"):
+        single = compose("config", overrides=["experiment=pickplace_single_goal", "output_dir=/tmp/unused"])
+    OmegaConf.resolve(single)  # the paper's text: single goal, no HER, ten workers of two rollouts
+    assert (single.env.goal, single.agent.her, single.env.workers, single.epochs) == ("single", "none", 10, 200)
+    assert (single.agent.rollouts_per_cycle, single.agent.batch_size, single.agent.buffer_size) == (2, 256, 1000000)
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
         nrs = compose("config", overrides=["env=pickplace", "shaping=nrs", "output_dir=/tmp/unused"])
         four = compose("config", overrides=["output_dir=/tmp/unused"])
@@ -50,15 +58,25 @@ def test_paper_defaults_compose():
 
 
 def test_fetchreach_sanity_preset_composes():
-    """env=fetchreach is the measured sanity job: no subgoals, uniformly random behaviour."""
+    """env=fetchreach is the measured sanity job: HER, no subgoals, Baselines' behaviour policy."""
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
         cfg = compose("config", overrides=["env=fetchreach", "output_dir=/tmp/unused"])
         named = compose("config", overrides=["env=fetchreach", "shaping=nrs", "output_dir=/tmp/unused"])
-    OmegaConf.resolve(cfg)
+        old = compose("config", overrides=["experiment=fetchreach_single_goal", "output_dir=/tmp/unused"])
+        push = compose("config", overrides=["env=fetchpush", "output_dir=/tmp/unused"])
+    for c in (cfg, old, push):
+        OmegaConf.resolve(c)
     assert cfg.shaping.name == "none" and named.shaping.name == "nrs"  # the command line still wins
-    assert (cfg.runs, cfg.env.workers, cfg.env.parallel, cfg.epochs) == (4, 2, False, 16)
-    assert (cfg.agent.random_eps, cfg.agent.cycles, cfg.agent.test_rollouts) == (1.0, 10, 5)
+    assert (cfg.runs, cfg.env.workers, cfg.env.parallel, cfg.epochs, cfg.env.goal) == (3, 2, False, 5, "multi")
+    assert (cfg.agent.her, cfg.agent.random_eps, cfg.agent.cycles, cfg.agent.rollouts_per_cycle) == (
+        "future", 0.3, 10, 1)
     assert (cfg.agent.noise_eps, cfg.agent.batches, cfg.agent.gamma) == (0.2, 40, 0.98)  # Baselines' otherwise
+    # the earlier single-goal check, as measured
+    assert (old.runs, old.env.workers, old.epochs, old.env.goal, old.agent.her) == (4, 2, 16, "single", "none")
+    assert (old.agent.random_eps, old.agent.cycles, old.agent.test_rollouts, old.agent.rollouts_per_cycle) == (
+        1.0, 10, 5, 2)
+    assert (push.env.gym_id, push.agent.her, push.shaping.name, push.agent.cycles) == (
+        "FetchPush-v4", "future", "none", 50)
 
 
 def collect(trainer, batches=2):
@@ -79,7 +97,7 @@ def collect(trainer, batches=2):
 
 
 def test_replay_keeps_each_transition_with_its_own_shaping_and_run():
-    cfg = make(["shaping=hsrs", "shaping.potential=counter", "shaping.eta=0.5",
+    cfg = make(["shaping=hsrs", "shaping.potential=counter", "shaping.eta=0.5", *SINGLE,
                 # wide boxes, so that random exploration reaches subgoals within a few episodes
                 "env.subgoal_margin=0.25"])
     x = build_fetch_experiment(cfg)
@@ -118,7 +136,7 @@ def test_replay_keeps_each_transition_with_its_own_shaping_and_run():
 
 
 def test_learned_potential_shaping_is_recomputed_at_sample_time():
-    cfg = make(["shaping=hsrs", "env.subgoal_margin=0.25"])
+    cfg = make(["shaping=hsrs", "env.subgoal_margin=0.25", *SINGLE])
     x = build_fetch_experiment(cfg)
     try:
         trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=0, test_rollouts=0)
@@ -145,8 +163,9 @@ def test_entry_point_runs_pickplace_hsrs(tmp_path):
     # 1 run x 2 workers, 2 epochs of 2 cycles of 1 rollout: 2 * 2 * 2 * 50 = 400 training steps
     r = train("env=pickplace", "shaping=hsrs", "runs=1", "epochs=2", "env.workers=2", "env.parallel=false",
               "agent.cycles=2", "agent.rollouts_per_cycle=1", "agent.batches=2", "agent.test_rollouts=1",
-              "agent.buffer_size=1000", "agent.hidden=32", "env.range_episodes=2", "progress=false",
-              f"hydra.run.dir={job}")
+              "agent.buffer_size=1000", "agent.batch_size=64", "agent.hidden=32", "env.range_episodes=2",
+              "progress=false", f"hydra.run.dir={job}")  # the authors' setting: multi-goal, HER 'future'
+    assert "her: future" in (job / "config.yaml").read_text() and "goal: multi" in (job / "config.yaml").read_text()
     assert r.returncode == 0, r.stderr[-3000:]
     with (job / "epochs.csv").open() as f:
         rows = list(csv.DictReader(f))

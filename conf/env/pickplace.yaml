@@ -1,21 +1,27 @@
-# Pick-and-place: gymnasium-robotics FetchPickAndPlace-v4 made single-goal (the goal and the
-# object's start fixed within a run, drawn from the run's seed), DDPG (agent/ddpg.yaml).
-#   python -m srs_torchrl.train env=pickplace shaping=hsrs          # the paper's job: 10 runs x 200 epochs
+# Pick-and-place as the authors' code ran it (their Baselines fork, her_rs): gymnasium-robotics
+# FetchPickAndPlace-v4, multi-goal (a new goal and object start every episode, the goal observed),
+# DDPG with hindsight replay (agent/pickplace.yaml), 6 workers, 200 epochs.
+#   python -m srs_torchrl.train env=pickplace shaping=hsrs          # the authors' job: 10 runs x 200 epochs
 #   python -m srs_torchrl.train -m env=pickplace shaping=none,hsrs,rsrs,nrs
-#   python -m srs_torchrl.train env=pickplace runs=2 epochs=20 env.workers=2 env.parallel=false   # a laptop
+#   python -m srs_torchrl.train env=pickplace runs=2 epochs=20 env.workers=2 env.parallel=false agent.batch_size=256
+#   python -m srs_torchrl.train experiment=pickplace_single_goal    # the paper's text: single goal, no HER
+# Epochs: Baselines' her learn() runs total_timesteps // n_cycles // T // rollout_batch_size epochs,
+# with rollout_batch_size = env.num_envs = 1 per MPI worker (baselines.run: num_env or 1):
+# 5e5 // 50 // 50 // 1 = 200 epochs on each of the 6 workers (3 M env steps in all).
 defaults:
   - pickplace_schema
   - _self_
 
 name: pickplace
-gym_id: FetchPickAndPlace-v4  # the gymnasium-robotics task (the paper: OpenAI Gym's FetchPickAndPlace)
+gym_id: FetchPickAndPlace-v4  # the gymnasium-robotics task (the authors: gym's FetchPickAndPlace-v1)
+goal: multi             # multi: the env's own goal every episode, observed (authors' code) | single: the paper's text
 runs: 10                # "the learning repeated 10 times"; the root `runs` defaults to it (runs=2 overrides)
-workers: 10             # env workers per run ("ten workers stored episodes and calculated the gradient")
+workers: 6              # env workers per run: the authors' `mpiexec -n 6` (one env each); the paper's text says ten
 parallel: true          # true: ParallelEnv, one process per env | false: SerialEnv in this process
 mp_start_method: null   # ParallelEnv's start method: null = torchrl's default (spawn) | fork | forkserver
 max_steps: 50           # 50-step episodes, a truncation (the task never terminates)
-epochs: 200             # the paper's budget; the root `epochs` defaults to it (epochs=20 overrides)
-fix_goal: true          # single goal: one goal per run ...
+epochs: 200             # the authors' --num_timesteps=5e5 (see above) and the paper's budget
+fix_goal: true          # goal=single: one goal per run ...
 fix_object: true        # ... and one object start per run
 eta: 1.0                # HSRS/RSRS eta (paper: 1)
 nrs_eta: 1.0            # NRS eta (paper: 1)

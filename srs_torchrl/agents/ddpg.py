@@ -32,7 +32,8 @@ from torchrl.modules import AdditiveGaussianModule, EGreedyModule
 from torchrl.objectives import DDPGLoss
 from torchrl.objectives.utils import distance_loss
 
-__all__ = ["BaselinesDDPGLoss", "ObservationNormalizer", "RunMLP", "ddpg_actor", "ddpg_critic", "exploration_policy"]
+__all__ = ["BaselinesDDPGLoss", "GoalConcat", "ObservationNormalizer", "RunMLP", "ddpg_actor", "ddpg_critic",
+           "exploration_policy", "policy_input"]
 
 
 def _run_major(x: torch.Tensor, runs: int) -> torch.Tensor:
@@ -161,9 +162,36 @@ def ddpg_critic(runs: int, obs_dim: int, action_dim: int, hidden: Sequence[int],
                             in_keys=[in_key, "action"], out_keys=["state_action_value"])
 
 
+class GoalConcat(nn.Module):
+    """``[observation, desired_goal]``: the goal-conditioned input of Baselines' HER networks.
+
+    Examples:
+        >>> GoalConcat()(torch.zeros(2, 25), torch.ones(2, 3)).shape
+        torch.Size([2, 28])
+    """
+
+    def forward(self, *entries: torch.Tensor) -> torch.Tensor:
+        return torch.cat(entries, -1)
+
+
+def policy_input(td: TensorDictBase, keys: Sequence, prefix: tuple = ()) -> torch.Tensor:
+    """The networks' raw input of ``td`` (or of its ``prefix`` sub-tensordict, e.g. ``("next",)``):
+    the entries ``keys`` concatenated. An entry missing under ``prefix`` is read from the root
+    (the desired goal is constant within an episode, so a transition stores it once)."""
+    parts = []
+    for k in keys:
+        key = (*prefix, *((k,) if isinstance(k, str) else k))
+        parts.append(td.get(key) if key in td.keys(True) else td.get(k))
+    return parts[0] if len(parts) == 1 else torch.cat(parts, -1)
+
+
 def exploration_policy(normalizer: ObservationNormalizer, actor: TensorDictModule, action_spec, noise_eps: float,
-                       random_eps: float, max_u: float = 1.0) -> tuple[TensorDictSequential, TensorDictSequential]:
+                       random_eps: float, max_u: float = 1.0, obs_keys: Sequence = ("observation",)
+                       ) -> tuple[TensorDictSequential, TensorDictSequential]:
     """``(explore, greedy)``: the acting policy with Baselines' exploration, and without.
+
+    ``obs_keys``: the entries the networks see, concatenated (goal-conditioned: ``("observation",
+    "desired_goal")``, written as ``policy_input`` before the normaliser).
 
     Exploration: ``a = clip(pi(o) + noise_eps * max_u * N(0, 1))``, then with probability
     ``random_eps`` a uniformly random action. Both modules act only under
@@ -174,12 +202,17 @@ def exploration_policy(normalizer: ObservationNormalizer, actor: TensorDictModul
         raise ValueError(f"agent.random_eps={random_eps} must be in [0, 1]")
     if noise_eps < 0:
         raise ValueError(f"agent.noise_eps={noise_eps} must be >= 0")
-    norm = TensorDictModule(normalizer, in_keys=["observation"], out_keys=["observation_norm"])
-    greedy = TensorDictSequential(norm, actor)
+    obs_keys = list(obs_keys)
+    pre = []
+    if len(obs_keys) > 1:
+        pre = [TensorDictModule(GoalConcat(), in_keys=obs_keys, out_keys=["policy_input"])]
+        obs_keys = ["policy_input"]
+    norm = TensorDictModule(normalizer, in_keys=obs_keys, out_keys=["observation_norm"])
+    greedy = TensorDictSequential(*pre, norm, actor)
     sigma = float(noise_eps * max_u)
     noise = AdditiveGaussianModule(action_spec, sigma_init=sigma, sigma_end=sigma, annealing_num_steps=1)
     rand = EGreedyModule(action_spec, eps_init=float(random_eps), eps_end=float(random_eps), annealing_num_steps=1)
-    return TensorDictSequential(norm, actor, noise, rand), greedy
+    return TensorDictSequential(*pre, norm, actor, noise, rand), greedy
 
 
 class BaselinesDDPGLoss(DDPGLoss):

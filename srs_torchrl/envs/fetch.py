@@ -34,8 +34,8 @@ except ImportError as e:  # pragma: no cover - depends on the install
 
 gym.register_envs(gymnasium_robotics)
 
-__all__ = ["SingleGoalFetch", "fetch_task_seed", "make_fetch_batch", "make_fetch_env", "observation_ranges",
-           "register_single_goal",
+__all__ = ["FetchRewardFn", "MultiGoalFetch", "SingleGoalFetch", "fetch_task_seed", "make_fetch_batch",
+           "make_fetch_env", "observation_ranges", "register_multi_goal", "register_single_goal",
            "FETCH_OBSERVATION_FIELDS"]
 
 #: The 25-dim pick-and-place observation, field by field (FetchReach has only the gripper
@@ -46,6 +46,8 @@ FETCH_OBSERVATION_FIELDS = {
     "gripper_vel": (23, 25),
 }
 PREFIX = "srs_torchrl/"
+MULTI_PREFIX = "srs_torchrl_goal/"
+GOAL_KEYS = ("observation", "achieved_goal", "desired_goal")
 
 
 def fetch_task_seed(seed: int, run: int) -> int:
@@ -150,6 +152,108 @@ class SingleGoalFetch(gym.Wrapper):
         return np.asarray(obs["observation"], dtype=np.float32)
 
 
+class MultiGoalFetch(gym.Wrapper):
+    """A gymnasium-robotics Fetch task as it is (multi-goal), its entries as float32.
+
+    The env's own reset draws a new goal (and object start) every episode from the env's own
+    generator, as in Baselines' HER experiments. The observation stays a dict of the three
+    entries ``observation`` (25 dims for pick-and-place and push, 10 for reach),
+    ``achieved_goal`` and ``desired_goal`` (3 each), as float32; TorchRL's ``GymEnv`` keeps
+    them as three entries. Reward, termination and truncation are the env's (sparse: ``-1``
+    per step, ``0`` when ``achieved_goal`` is within ``distance_threshold`` of the goal);
+    ``info["is_success"]`` is a bool array of shape ``(1,)``, also at reset (where it is the
+    env's ``compute_reward`` on the reset state). Relabelled rewards use the same public
+    ``compute_reward`` (:class:`FetchRewardFn`).
+
+    Examples:
+        >>> env = MultiGoalFetch(gym.make("FetchPush-v4"))
+        >>> obs, info = env.reset(seed=0)
+        >>> {k: v.shape for k, v in obs.items()}, obs["desired_goal"].dtype
+        ({'observation': (25,), 'achieved_goal': (3,), 'desired_goal': (3,)}, dtype('float32'))
+        >>> bool((env.reset(seed=1)[0]["desired_goal"] == obs["desired_goal"]).all())  # a new goal
+        False
+    """
+
+    def __init__(self, env):
+        super().__init__(env)
+        u = env.unwrapped
+        for attr in ("goal", "compute_reward", "reward_type", "distance_threshold"):
+            if not hasattr(u, attr):
+                raise ValueError(f"{type(u).__name__} is not a gymnasium-robotics Fetch env (no {attr!r})")
+        self.observation_space = spaces.Dict({
+            k: spaces.Box(-np.inf, np.inf, shape=env.observation_space[k].shape, dtype=np.float32) for k in GOAL_KEYS})
+
+    def _succeeded(self, obs) -> bool:
+        u = self.env.unwrapped
+        reward = float(u.compute_reward(obs["achieved_goal"], obs["desired_goal"], {}))
+        return reward == 0.0 if u.reward_type == "sparse" else -reward < u.distance_threshold
+
+    def reset(self, *, seed=None, options=None):
+        obs, _ = self.env.reset(seed=seed, options=options)
+        return self._obs(obs), {"is_success": np.array([self._succeeded(obs)])}
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self._obs(obs), float(reward) + 0.0, bool(terminated), bool(truncated), \
+            {"is_success": np.array([bool(info["is_success"])])}
+
+    @staticmethod
+    def _obs(obs):
+        return {k: np.asarray(obs[k], dtype=np.float32) for k in GOAL_KEYS}
+
+
+class FetchRewardFn:
+    """The env reward of (next achieved goal, desired goal) pairs by the env's own public
+    ``compute_reward``, as ``HERReplayBuffer``'s ``reward_fn`` (Baselines' ``reward_fun``).
+
+    Called on a tensordict of relabelled transitions (``desired_goal`` already replaced); returns
+    a float32 tensor shaped like ``reward_like`` (``("next", "env_reward")``: ``[*batch, 1]``).
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> fn = FetchRewardFn("FetchPush-v4")
+        >>> td = TensorDict({"desired_goal": torch.zeros(2, 3),
+        ...                  "next": {"achieved_goal": torch.tensor([[0.0, 0.0, 0.01], [0.0, 0.2, 0.0]]),
+        ...                           "env_reward": torch.zeros(2, 1)}}, [2])
+        >>> fn(td).flatten().tolist()  # 0.01 away: success (0); 0.2 away: -1
+        [0.0, -1.0]
+    """
+
+    def __init__(self, base_id: str, achieved_key=("next", "achieved_goal"), goal_key="desired_goal",
+                 reward_like=("next", "env_reward")):
+        self.base_id = base_id
+        self.env = gym.make(base_id).unwrapped  # never stepped: only its compute_reward is used
+        self.achieved_key, self.goal_key, self.reward_like = achieved_key, goal_key, reward_like
+
+    def __call__(self, td) -> torch.Tensor:
+        ag = td.get(self.achieved_key).detach().cpu().double().numpy()
+        g = td.get(self.goal_key).detach().cpu().double().numpy()
+        r = np.asarray(self.env.compute_reward(ag, g, {}), dtype=np.float32) + np.float32(0.0)  # -0.0 -> 0.0
+        like = td.get(self.reward_like)
+        return torch.as_tensor(r, device=like.device).reshape(like.shape).to(like.dtype)
+
+    def __getstate__(self):  # picklable (the env is rebuilt)
+        return {"base_id": self.base_id, "keys": (self.achieved_key, self.goal_key, self.reward_like)}
+
+    def __setstate__(self, state):
+        self.__init__(state["base_id"], *state["keys"])
+
+
+def _multi_entry_point(base_id: str, max_episode_steps: int = 50, **kwargs):
+    return MultiGoalFetch(gym.make(base_id, max_episode_steps=max_episode_steps, **kwargs))
+
+
+def register_multi_goal(base_id: str) -> str:
+    """Registers ``srs_torchrl_goal/<base_id>`` (:class:`MultiGoalFetch`) with gymnasium (idempotent)."""
+    env_id = MULTI_PREFIX + base_id
+    if env_id not in gym.registry:
+        if base_id not in gym.registry:
+            fetch = sorted(k for k in gym.registry if k.startswith("Fetch"))
+            raise ValueError(f"env.gym_id={base_id!r} is not a registered gymnasium env (Fetch tasks: {fetch})")
+        gym.register(id=env_id, entry_point=functools.partial(_multi_entry_point, base_id), disable_env_checker=True)
+    return env_id
+
+
 def _entry_point(base_id: str, task_seed: int = 0, fix_goal: bool = True, fix_object: bool = True,
                  max_episode_steps: int = 50, **kwargs):
     return SingleGoalFetch(gym.make(base_id, max_episode_steps=max_episode_steps, **kwargs), task_seed,
@@ -168,22 +272,32 @@ def register_single_goal(base_id: str) -> str:
 
 
 def make_fetch_env(base_id: str = "FetchPickAndPlace-v4", task_seed: int = 0, max_steps: int = 50,
-                   fix_goal: bool = True, fix_object: bool = True, device: str = "cpu"):
-    """One single-goal Fetch task as a TorchRL ``GymEnv`` with ``is_success`` in its tensordicts.
+                   fix_goal: bool = True, fix_object: bool = True, device: str = "cpu", goal: str = "single"):
+    """One Fetch task as a TorchRL ``GymEnv`` with ``is_success`` in its tensordicts.
+
+    ``goal="single"``: :class:`SingleGoalFetch` (the ``observation`` entry alone);
+    ``goal="multi"``: :class:`MultiGoalFetch` (``observation``, ``achieved_goal``,
+    ``desired_goal``; ``task_seed``, ``fix_goal`` and ``fix_object`` do not apply).
 
     Examples:
         >>> env = make_fetch_env("FetchPickAndPlace-v4", task_seed=3)
         >>> td = env.rollout(3)
         >>> td["next", "observation"].shape, td["next", "is_success"].dtype
         (torch.Size([3, 25]), torch.bool)
+        >>> make_fetch_env("FetchPush-v4", goal="multi").rollout(2)["next", "desired_goal"].shape
+        torch.Size([2, 3])
     """
     from torchrl.data import Binary, Composite
     from torchrl.envs import GymEnv
     from torchrl.envs.gym_like import default_info_dict_reader
 
-    env_id = register_single_goal(base_id)
-    env = GymEnv(env_id, task_seed=task_seed, fix_goal=fix_goal, fix_object=fix_object,
-                 max_episode_steps=max_steps, device=device)
+    if goal == "multi":
+        env = GymEnv(register_multi_goal(base_id), max_episode_steps=max_steps, device=device)
+    elif goal == "single":
+        env = GymEnv(register_single_goal(base_id), task_seed=task_seed, fix_goal=fix_goal, fix_object=fix_object,
+                     max_episode_steps=max_steps, device=device)
+    else:
+        raise ValueError(f"env.goal={goal!r}: expected multi or single")
     spec = Composite(is_success=Binary(1, shape=(1,), dtype=torch.bool))
     reader = default_info_dict_reader(["is_success"], spec=spec)
     env.set_info_dict_reader(reader)
@@ -192,14 +306,14 @@ def make_fetch_env(base_id: str = "FetchPickAndPlace-v4", task_seed: int = 0, ma
 
 def make_fetch_batch(base_id: str, task_seeds: Sequence[int], workers: int, max_steps: int = 50,
                      parallel: bool = True, seed: int = 0, fix_goal: bool = True, fix_object: bool = True,
-                     device: str = "cpu", mp_start_method: str | None = None):
+                     device: str = "cpu", mp_start_method: str | None = None, goal: str = "single"):
     """``len(task_seeds)`` runs x ``workers`` env workers in one batched env of ``R * W`` envs.
 
     Env ``b`` belongs to run ``b // workers`` (run-major); all workers of a run share its task.
     ``parallel`` gives a ``ParallelEnv`` (one process per env, started by ``mp_start_method``:
     None is torchrl's default, spawn), otherwise a ``SerialEnv`` (in this process).
     Worker ``b`` is seeded ``seed + b`` (the env's own generator; with a fixed task it only
-    matters for tasks that keep some randomness).
+    matters for tasks that keep some randomness; with ``goal="multi"`` it draws every goal).
     """
     from torchrl.envs import ParallelEnv, SerialEnv
 
@@ -212,7 +326,7 @@ def make_fetch_batch(base_id: str, task_seeds: Sequence[int], workers: int, max_
     for s in task_seeds:
         for _ in range(workers):
             fns.append(functools.partial(make_fetch_env, base_id, max_steps=max_steps, fix_goal=fix_goal,
-                                         fix_object=fix_object, device=device))
+                                         fix_object=fix_object, device=device, goal=goal))
             kwargs.append({"task_seed": int(s)})
     if parallel:
         extra = {} if mp_start_method is None else {"mp_start_method": mp_start_method}

@@ -1,11 +1,14 @@
-"""From a config to the off-policy experiment: single-goal Fetch envs, box subgoals, DDPG.
+"""From a config to the off-policy experiment: Fetch envs (multi- or single-goal), box subgoals, DDPG
+(with hindsight replay: ``agent.her``).
 
 Layout of the batch: ``R`` learnings (``runs`` per subgoal series; RSRS: one fresh random
 series per run) x ``W`` env workers (``env.workers``), run-major: env ``b`` is worker ``b % W``
 of learning ``b // W``. All workers of a learning share its task (goal and object start, drawn
 from ``fetch_task_seed(seed, learning)``: the same learning index gets the same task under
 every method, so methods compare on the same tasks), its subgoal series, its networks, its
-normaliser, its replay rows and its learned potential.
+normaliser, its replay rows and its learned potential. With ``env.goal=multi`` the env draws a
+goal every episode (the task seed then plays no part) and the networks see
+``[observation, desired_goal]``.
 """
 from __future__ import annotations
 
@@ -97,9 +100,16 @@ def build_fetch_experiment(cfg: DictConfig) -> OffPolicyExperiment:
     learnings = cfg.runs if box is None else box.series.num_series
     labels = torch.full((learnings,), -1, dtype=torch.long) if box is None else box.series.labels.clone()
     w = ec.workers
+    if ec.goal not in ("multi", "single"):
+        raise ValueError(f"env.goal={ec.goal!r}: expected multi or single")
+    multi = ec.goal == "multi"
+    if ag.her != "none" and not multi:
+        raise ValueError(f"agent.her={ag.her!r} relabels goals: it needs env.goal=multi (the single-goal task "
+                         f"does not observe its goal); use agent.her=none with env.goal=single")
     seeds = [fetch_task_seed(cfg.seed, r) for r in range(learnings)]
     base = make_fetch_batch(ec.gym_id, seeds, w, max_steps=ec.max_steps, parallel=ec.parallel, seed=cfg.seed,
-                            fix_goal=ec.fix_goal, fix_object=ec.fix_object, device=cfg.device)
+                            fix_goal=ec.fix_goal, fix_object=ec.fix_object, device=cfg.device,
+                            mp_start_method=ec.mp_start_method, goal=ec.goal)
     transforms = [StepCounter(max_steps=ec.max_steps)]
     reward_keys = ["reward"]
     shaping = potential = None
@@ -122,12 +132,16 @@ def build_fetch_experiment(cfg: DictConfig) -> OffPolicyExperiment:
     dim = obs_spec.shape[-1]
     if obs_dim is not None and dim != obs_dim:
         raise ValueError(f"{ec.gym_id} observation has {dim} dims, expected {obs_dim}")
+    obs_keys = ("observation", "desired_goal") if multi else ("observation",)
+    if multi:
+        dim += env.observation_spec["desired_goal"].shape[-1]
     action_dim = env.action_spec.shape[-1]
     hidden = [int(ag.hidden)] * int(ag.layers)
     actor = ddpg_actor(learnings, dim, action_dim, hidden, ag.max_u).to(cfg.device)
     critic = ddpg_critic(learnings, dim, action_dim, hidden, ag.max_u).to(cfg.device)
     normalizer = ObservationNormalizer(learnings, dim, ag.norm_eps, ag.norm_clip, ag.clip_obs).to(cfg.device)
-    explore, _ = exploration_policy(normalizer, actor, env.action_spec, ag.noise_eps, ag.random_eps, ag.max_u)
+    explore, _ = exploration_policy(normalizer, actor, env.action_spec, ag.noise_eps, ag.random_eps, ag.max_u,
+                                    obs_keys=obs_keys)
     loss = BaselinesDDPGLoss(actor, critic, action_l2=ag.action_l2, max_u=ag.max_u,
                              clip_range=clip_range(ag.gamma, potential, ag.clip_return))
     loss.make_value_estimator(ValueEstimators.TD0, gamma=ag.gamma)
@@ -139,10 +153,18 @@ def build_fetch_experiment(cfg: DictConfig) -> OffPolicyExperiment:
     actor_opt = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=ag.actor_lr)
     critic_opt = torch.optim.Adam(loss.value_network_params.values(True, True), lr=ag.critic_lr)
     updater = SoftUpdate(loss, eps=ag.polyak)
-    buffer = make_replay_buffer(ag.buffer_size, ag.batch_size)
+    if ag.her == "none":
+        buffer = make_replay_buffer(ag.buffer_size, ag.batch_size)
+    else:
+        from srs_torchrl.envs.fetch import FetchRewardFn
+        from srs_torchrl.training.hindsight import HindsightReplay
+
+        buffer = HindsightReplay(learnings, ag.buffer_size, ag.batch_size, ag.her, ag.replay_k,
+                                 FetchRewardFn(ec.gym_id), episode_steps=ec.max_steps)
     return OffPolicyExperiment(env, learnings, w, ec.max_steps, explore, normalizer, loss, actor_opt, critic_opt,
                                updater, buffer, labels, None if box is None else box.series, shaping,
-                               None if box is None else describe_box_subgoals(box, seeds))
+                               None if box is None else describe_box_subgoals(box, seeds), obs_keys=obs_keys,
+                               reseed=cfg.seed if multi else None)
 
 
 def describe_box_subgoals(box: BoxSubgoals, task_seeds: list[int]) -> dict:

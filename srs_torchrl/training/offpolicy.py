@@ -17,6 +17,15 @@ shaped and the env reward, so its shaping stays attached to it; a potential that
 learning (``Potential.stationary`` False: the learned one) has its shaping recomputed at sample
 time from the stored abstract states: ``r = r_env + gamma * Phi(z') - Phi(z)``.
 
+With hindsight replay (``agent.her``, a goal-conditioned env: the networks see
+``[observation, desired_goal]``) the buffer is a :class:`~srs_torchrl.training.hindsight.HindsightReplay`
+(one torchrl ``HERReplayBuffer`` per run): the env reward of a relabelled transition is the env's
+``compute_reward`` on the new goal, its stored shaping term ``F = r - r_env`` is kept (a learned
+potential recomputes it from the stored abstract states, as above), and ``r = r_env + F``.
+Multi-goal envs draw a new goal every episode from their own generators; so that a resumed job
+draws the same goals, the env is reseeded (``EnvBase.set_seed``) before every rollout batch with a
+seed that depends only on the job's seed and the batch's index.
+
 Checkpoints are taken between cycles (every env has just ended an episode, so no env state is
 in flight): networks, targets, optimisers, normaliser, the replay buffer (incrementally: the
 transitions added since the last checkpoint, see ``buffer_checkpoint``), the learned
@@ -39,12 +48,14 @@ from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import SoftUpdate
 
-from srs_torchrl.agents.ddpg import BaselinesDDPGLoss, ObservationNormalizer
+from srs_torchrl.agents.ddpg import BaselinesDDPGLoss, ObservationNormalizer, policy_input
 from srs_torchrl.shaping import SubgoalSeries, SubgoalShaping
 from srs_torchrl.training.buffer_checkpoint import BufferCheckpoint
 from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError, catch_sigint
+from srs_torchrl.training.hindsight import HindsightCheckpoint, HindsightReplay
 
-__all__ = ["EPOCH_COLUMNS", "EpochLog", "OffPolicyExperiment", "OffPolicyTrainer", "STORED_KEYS", "make_replay_buffer",
+__all__ = ["EPOCH_COLUMNS", "GOAL_KEYS", "EpochLog", "OffPolicyExperiment", "OffPolicyTrainer", "STORED_KEYS",
+           "make_replay_buffer",
            "recompute_shaping", "stack_runs"]
 
 log = logging.getLogger(__name__)
@@ -57,6 +68,9 @@ STORED_KEYS = ("observation", "action", "subgoal_count", "subgoal_node", "subgoa
                ("next", "observation"), ("next", "reward"), ("next", "env_reward"), ("next", "done"),
                ("next", "terminated"), ("next", "truncated"), ("next", "is_success"), ("next", "subgoal_count"),
                ("next", "subgoal_node"), ("next", "subgoal_potential"), ("next", "step_count"))
+#: What a goal-conditioned transition keeps besides (the desired goal once: it is constant within
+#: an episode; the next achieved goal: the goals HER relabels with and the reward is computed on).
+GOAL_KEYS = ("desired_goal", ("next", "achieved_goal"), ("next", "shaping"))
 
 
 @dataclass
@@ -73,11 +87,13 @@ class OffPolicyExperiment:
     actor_optimizer: torch.optim.Optimizer
     critic_optimizer: torch.optim.Optimizer
     updater: SoftUpdate
-    buffer: ReplayBuffer
+    buffer: ReplayBuffer | HindsightReplay
     series_labels: torch.Tensor  # [runs]: series label per run (-1: no shaping)
     series: SubgoalSeries | None = None  # one per run
     shaping: SubgoalShaping | None = None
     subgoals: dict | None = None  # the runs' subgoals as plain data (written as subgoals.json)
+    obs_keys: tuple = ("observation",)  # the networks' input entries (goal-conditioned: + "desired_goal")
+    reseed: int | None = None  # multi-goal envs: the base seed of the per-batch env reseeding (None: never)
 
 
 def make_replay_buffer(size: int, batch_size: int) -> ReplayBuffer:
@@ -190,6 +206,7 @@ class OffPolicyTrainer:
         self.stats = TrainStats()
         shaping = experiment.shaping
         self.recompute = shaping is not None and not shaping.potential.stationary
+        self._epoch = 0  # the epoch whose test episodes run (their env seeds)
 
     # -- pieces ----------------------------------------------------------------------------
     def _episode_stats(self, data: TensorDictBase) -> dict[str, torch.Tensor]:
@@ -210,20 +227,47 @@ class OffPolicyTrainer:
         return out
 
     def _store(self, data: TensorDictBase) -> None:
-        keys = [k for k in STORED_KEYS if k in data.keys(True)]
-        slots = stack_runs(data.select(*keys), self.x.runs)
-        self.x.buffer.extend(slots)
-        self.x.normalizer.update(data.get("observation").reshape(self.x.runs, -1, data.get("observation").shape[-1]))
+        x = self.x
+        her = isinstance(x.buffer, HindsightReplay)
+        keys = [k for k in (*STORED_KEYS, *(GOAL_KEYS if her else ())) if k in data.keys(True)]
+        selected = data.select(*keys)
+        if her:
+            nxt = selected.get("next")
+            if "env_reward" not in nxt.keys():  # unshaped: the reward is the env's
+                nxt.set("env_reward", nxt.get("reward").clone())
+            elif not self.recompute:  # a stationary potential: its shaping term, kept through relabelling
+                nxt.set("shaping", nxt.get("reward") - nxt.get("env_reward"))
+        x.buffer.extend(stack_runs(selected, x.runs))
+        raw = policy_input(data, x.obs_keys)
+        x.normalizer.update(raw.reshape(x.runs, -1, raw.shape[-1]))
 
     def sample(self) -> TensorDictBase:
         """A ``[R, B]`` batch: row ``r`` holds run ``r``'s transitions, shaping current."""
-        batch = self.x.buffer.sample().transpose(0, 1).contiguous()
+        x = self.x
+        if isinstance(x.buffer, HindsightReplay):
+            batch = x.buffer.sample()  # [R, B], a share relabelled: ("next", "env_reward") on the new goal
+            nxt = batch.get("next")
+            env_reward = nxt.get("env_reward")
+            nxt.set("reward", env_reward + nxt.get("shaping") if "shaping" in nxt.keys() else env_reward.clone())
+        else:
+            batch = x.buffer.sample().transpose(0, 1).contiguous()
         if self.recompute:
-            recompute_shaping(batch, self.x.shaping)
+            recompute_shaping(batch, x.shaping)
         with torch.no_grad():
-            batch.set("observation_norm", self.x.normalizer(batch.get("observation")))
-            batch.set(("next", "observation_norm"), self.x.normalizer(batch.get(("next", "observation"))))
+            batch.set("observation_norm", x.normalizer(policy_input(batch, x.obs_keys)))
+            batch.set(("next", "observation_norm"), x.normalizer(policy_input(batch, x.obs_keys, ("next",))))
         return batch
+
+    def _reseed(self, counter: int, test: bool = False) -> None:
+        """Multi-goal envs: reseed every worker before rollout batch ``counter`` (test batches have
+        their own stream): the goals drawn then depend only on the job's seed and the batch's
+        index, so a resumed job draws the same."""
+        if self.x.reseed is not None:
+            import numpy as np
+
+            seq = np.random.SeedSequence([int(self.x.reseed), int(test), int(counter)])
+            seed = int(seq.generate_state(1)[0] % 2**31)
+            self.x.env.set_seed(seed)
 
     def _learn(self) -> dict[str, float]:
         x = self.x
@@ -255,7 +299,8 @@ class OffPolicyTrainer:
             potential.learning = False  # test episodes do not train the learned potential
         try:
             with set_exploration_type(ExplorationType.DETERMINISTIC):
-                for _ in range(self.test_rollouts):
+                for i in range(self.test_rollouts):
+                    self._reseed(self._epoch * self.test_rollouts + i, test=True)
                     td = x.env.rollout(x.max_steps, x.explore, auto_reset=True, break_when_any_done=False)
                     stats = self._episode_stats(td)
                     sums = stats if sums is None else {k: sums[k] + v for k, v in stats.items()}
@@ -326,7 +371,8 @@ class OffPolicyTrainer:
         start_epoch, start_cycle, sums, losses = 1, 0, None, []
         if resume is not None and checkpointer is None:
             raise ValueError("resuming needs the checkpointer of the job (its replay chunks are beside last.pt)")
-        self._buffer_checkpoint = None if checkpointer is None else BufferCheckpoint(checkpointer.dir, x.buffer)
+        checkpoint_cls = HindsightCheckpoint if isinstance(x.buffer, HindsightReplay) else BufferCheckpoint
+        self._buffer_checkpoint = None if checkpointer is None else checkpoint_cls(checkpointer.dir, x.buffer)
         if resume is not None:
             start_epoch, start_cycle, sums, losses = self._restore(resume)
         bar = None
@@ -344,7 +390,8 @@ class OffPolicyTrainer:
                         sums, losses = None, []
                     for cycle in range(first, self.cycles):
                         t = time.perf_counter()
-                        for _ in range(self.rollouts):
+                        for i in range(self.rollouts):
+                            self._reseed(((epoch - 1) * self.cycles + cycle) * self.rollouts + i)
                             data = next(batches)
                             stats = self._episode_stats(data)
                             sums = stats if sums is None else {k: sums[k] + v for k, v in stats.items()}
@@ -378,6 +425,7 @@ class OffPolicyTrainer:
         """The epoch's test episodes, then its row of the log and its TensorBoard scalars."""
         x = self.x
         t = time.perf_counter()
+        self._epoch = epoch
         test = self._test()
         self.stats.test_s += time.perf_counter() - t
         episodes = self.cycles * self.rollouts * x.workers

@@ -279,7 +279,7 @@ class _EpochJob:
         from srs_torchrl.metrics import summarize_success
 
         engine.epoch_log.write_csv(out / "epochs.csv")
-        for chunk in (out / "ckpt").glob("buffer_*.pt"):  # replay memory (GBs at paper scale): a finished job
+        for chunk in (out / "ckpt").rglob("buffer_*.pt"):  # replay memory (GBs at paper scale): a finished job
             chunk.unlink()                                  # cannot be resumed, so it is not needed any more
         ag = cfg.agent
         measured = "test_success_rate" if ag.test_rollouts > 0 else "success_rate"

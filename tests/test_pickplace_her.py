@@ -1,0 +1,140 @@
+"""Hindsight experience replay in the pick-and-place trainer: what relabelling changes and keeps.
+
+A relabelled transition has a new desired goal (an achieved goal of its own episode), its env
+reward is the env's own ``compute_reward`` on that goal, and its shaping term is the one stored
+with it (a stationary potential) or recomputed from its stored abstract states (the learned one).
+"""
+from __future__ import annotations
+
+import pytest
+import torch
+
+pytest.importorskip("gymnasium_robotics")
+
+from test_pickplace_training import collect, make  # noqa: E402
+
+from srs_torchrl.envs.fetch import FetchRewardFn  # noqa: E402
+from srs_torchrl.training.fetch_builders import build_fetch_experiment  # noqa: E402
+from srs_torchrl.training.hindsight import HindsightReplay  # noqa: E402
+from srs_torchrl.training.offpolicy import OffPolicyTrainer  # noqa: E402
+
+HER = ["env.goal=multi", "agent.her=future", "agent.replay_k=4"]
+
+
+def sources(x, batch):
+    """The stored transitions a ``[R, B]`` HER batch was drawn from (by its ``index``)."""
+    return torch.stack([x.buffer.buffers[r].storage[batch["index"][r]] for r in range(x.runs)], 0)
+
+
+def relabelled(batch, stored):
+    return (batch["desired_goal"] != stored["desired_goal"]).any(-1)
+
+
+@pytest.mark.parametrize("strategy", ["future", "final", "episode"])
+def test_relabelled_reward_is_compute_reward_and_the_shaping_term_is_kept(strategy):
+    cfg = make(["shaping=hsrs", "shaping.potential=counter", "shaping.eta=0.5", "env.subgoal_margin=0.25", *HER,
+                f"agent.her={strategy}"])
+    x = build_fetch_experiment(cfg)
+    try:
+        assert isinstance(x.buffer, HindsightReplay) and x.obs_keys == ("observation", "desired_goal")
+        trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=0, test_rollouts=0)
+        raw = collect(trainer, batches=2)
+        assert torch.cat([d["next", "subgoal_count"] for d in raw], 1).max() >= 1  # some shaping to keep
+        reward_fn = FetchRewardFn(cfg.env.gym_id)
+        gamma, eta = cfg.agent.gamma, cfg.shaping.eta
+        n_relabelled = 0
+        for _ in range(3):
+            batch = trainer.sample()
+            stored = sources(x, batch)
+            moved = relabelled(batch, stored)
+            n_relabelled += int(moved.sum())
+            # the first int(0.8 * B) of every run's batch are relabelled (some keep their goal by chance)
+            assert int(moved[:, int(0.8 * batch.shape[1]):].sum()) == 0
+            # the env reward: compute_reward on (next achieved goal, the goal now in the batch)
+            torch.testing.assert_close(batch["next", "env_reward"], reward_fn(batch))
+            # the shaping term: the stored one, unchanged, and the reward is env reward + it
+            stored_shaping = stored["next", "reward"] - stored["next", "env_reward"]
+            torch.testing.assert_close(batch["next", "shaping"], stored_shaping)
+            torch.testing.assert_close(batch["next", "reward"], batch["next", "env_reward"] + batch["next", "shaping"])
+            c, c2 = batch["subgoal_count"].float(), batch["next", "subgoal_count"].float()
+            torch.testing.assert_close(batch["next", "shaping"], gamma * eta * c2 - eta * c)
+            # a transition that keeps its goal keeps its reward
+            keep = ~moved
+            assert torch.equal(batch["next", "reward"][keep], stored["next", "reward"][keep])
+            # what relabelling does not touch is the stored transition's
+            for key in ("observation", "action", ("next", "observation"), ("next", "achieved_goal"), "subgoal_count"):
+                assert torch.equal(batch[key], stored[key]), key
+            # the networks see [observation, desired goal] (the relabelled one)
+            assert batch["observation_norm"].shape[-1] == 25 + 3
+        assert n_relabelled > 0
+        if strategy == "final":  # the goal is the episode's last achieved goal
+            ends = (batch["index"] // 50) * 50 + 49
+            last = torch.stack([x.buffer.buffers[r].storage[ends[r]]["next", "achieved_goal"] for r in range(x.runs)])
+            m = relabelled(batch, sources(x, batch))
+            assert torch.equal(batch["desired_goal"][m], last[m])
+    finally:
+        x.env.close()
+
+
+def test_future_goals_come_from_the_same_episode_at_a_later_step():
+    cfg = make(["shaping=none", *HER])
+    x = build_fetch_experiment(cfg)
+    try:
+        trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=0, test_rollouts=0)
+        collect(trainer, batches=2)
+        batch = trainer.sample()
+        stored = sources(x, batch)
+        moved = relabelled(batch, stored)
+        for r in range(x.runs):
+            storage = x.buffer.buffers[r].storage
+            for i in moved[r].nonzero().flatten().tolist():
+                idx = int(batch["index"][r, i])
+                episode = torch.arange((idx // 50) * 50, (idx // 50) * 50 + 50)
+                later = storage[episode[episode >= idx]]["next", "achieved_goal"]  # ag_{t+1} .. ag_T
+                assert (later == batch["desired_goal"][r, i]).all(-1).any()
+        assert int(moved.sum()) > 0
+        torch.testing.assert_close(batch["next", "reward"], batch["next", "env_reward"])  # unshaped: r = r_env
+    finally:
+        x.env.close()
+
+
+def test_learned_potential_is_recomputed_from_the_stored_abstract_states_under_her():
+    cfg = make(["shaping=hsrs", "env.subgoal_margin=0.25", *HER])
+    x = build_fetch_experiment(cfg)
+    try:
+        trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=0, test_rollouts=0)
+        assert trainer.recompute
+        collect(trainer, batches=1)
+        values = torch.tensor([[-3.0, -2.0, -1.0], [-30.0, -20.0, -10.0]])
+        x.shaping.potential.values.copy_(values)
+        batch = trainer.sample()
+        assert int(relabelled(batch, sources(x, batch)).sum()) > 0
+        torch.testing.assert_close(batch["next", "env_reward"], FetchRewardFn(cfg.env.gym_id)(batch))
+        z, z2 = batch["subgoal_node"].squeeze(-1), batch["next", "subgoal_node"].squeeze(-1)
+        rows = torch.arange(x.runs).unsqueeze(-1)
+        expected = batch["next", "env_reward"].squeeze(-1) + cfg.agent.gamma * values[rows, z2] - values[rows, z]
+        torch.testing.assert_close(batch["next", "reward"].squeeze(-1), expected)
+    finally:
+        x.env.close()
+
+
+def test_her_needs_the_multi_goal_env():
+    with pytest.raises(ValueError, match="env.goal=multi"):
+        build_fetch_experiment(make(["shaping=none", "env.goal=single", "agent.her=future"]))
+
+
+def test_goal_conditioned_env_keeps_the_three_entries_and_reseeds_goals():
+    cfg = make(["shaping=none", *HER])
+    x = build_fetch_experiment(cfg)
+    try:
+        keys = set(x.env.observation_spec.keys())
+        assert {"observation", "achieved_goal", "desired_goal"} <= keys
+        trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=0, test_rollouts=0)
+        goals = []
+        for counter in (0, 1, 0):
+            trainer._reseed(counter)
+            goals.append(x.env.reset()["desired_goal"].clone())
+        assert torch.equal(goals[0], goals[2]) and not torch.equal(goals[0], goals[1])
+        assert not torch.equal(goals[0][0], goals[0][1])  # every worker its own goal
+    finally:
+        x.env.close()
