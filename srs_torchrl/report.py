@@ -54,9 +54,11 @@ __all__ = ["Job", "MEASURES", "Measure", "find_jobs", "build_report", "main", "P
 PAPER_METHOD_NAMES = {
     "fourrooms": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "SARSA", "nrs": "NRS", "nrs_authors": "NRS (authors')"},
     "pinball": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "AC", "nrs": "NRS", "nrs_authors": "NRS (authors')"},
-    "pickplace": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "DDPG", "nrs": "NRS"},
+    # the paper's DDPG row is DDPG + HER (the authors' her_rs); a job with agent.her=none is its own condition
+    "pickplace": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "DDPG", "nrs": "NRS", "hsrs_noher": "HSRS (no HER)",
+                  "rsrs_noher": "RSRS (no HER)", "none_noher": "DDPG (no HER)", "nrs_noher": "NRS (no HER)"},
 }
-METHOD_ORDER = ["hsrs", "rsrs", "none", "nrs", "nrs_authors"]
+METHOD_ORDER = ["hsrs", "rsrs", "none", "nrs", "nrs_authors", "hsrs_noher", "rsrs_noher", "none_noher", "nrs_noher"]
 
 
 def paper_method(method: str) -> str:
@@ -147,6 +149,8 @@ def find_jobs(paths: list[str | Path]) -> list[Job]:
                 raise ValueError(f"{d}: {name} is incomplete (a run lacks some {MEASURES[measure].unit}s)")
             sh = cfg["shaping"]
             method = "nrs_authors" if sh["name"] == "nrs" and sh.get("variant", "paper") == "authors" else sh["name"]
+            if measure == "success" and (cfg.get("agent") or {}).get("her") == "none":
+                method += "_noher"  # DDPG without hindsight replay (jobs from before agent.her: unchanged)
             jobs.append(Job(d, cfg["env"]["name"], method, float(sh.get("eta", 0.0)), cfg, curve, goal, series,
                             measure))
     if not jobs:

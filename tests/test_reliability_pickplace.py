@@ -1,4 +1,8 @@
-"""Pick-and-place checkpoints: SIGKILL or SIGINT between cycles, then resume, bit-identically."""
+"""Pick-and-place checkpoints: SIGKILL or SIGINT between cycles, then resume, bit-identically.
+
+The default job is the authors' setting (multi-goal, HER: one replay buffer per run, chunk files
+in ``ckpt/replay_run<r>/``, goals drawn from per-batch env seeds); the single-goal job without
+HER (one buffer, chunks in ``ckpt/``) is checked after SIGKILL too."""
 from __future__ import annotations
 
 import json
@@ -21,10 +25,21 @@ JOB = ["env=pickplace", "shaping=hsrs", "runs=2", "epochs=2", "env.workers=1", "
        "agent.cycles=3", "agent.rollouts_per_cycle=1", "agent.batches=2", "agent.test_rollouts=1",
        "agent.buffer_size=400", "agent.batch_size=32", "agent.hidden=16", "env.range_episodes=2", "progress=false",
        "logger=none"]
+SINGLE = [*JOB, "env.goal=single", "agent.her=none"]
 
 
-def start(job: Path, sig) -> subprocess.Popen:
-    return start_and_stop(job, sig, *JOB, "checkpoint_interval_s=0")
+def chunk_files(job: Path) -> set:
+    return {str(p.relative_to(job / "ckpt")) for p in (job / "ckpt").rglob("buffer_*.pt")}
+
+
+def manifest_files(manifest: dict) -> set:
+    if "runs" in manifest:  # HER: one manifest per run's buffer
+        return {f"replay_run{r}/{c['file']}" for r, m in enumerate(manifest["runs"]) for c in m["chunks"]}
+    return {c["file"] for c in manifest["chunks"]}
+
+
+def start(job: Path, sig, args=JOB) -> subprocess.Popen:
+    return start_and_stop(job, sig, *args, "checkpoint_interval_s=0")
 
 
 @pytest.fixture(scope="module")
@@ -32,18 +47,27 @@ def reference(tmp_path_factory):
     return finished_job(tmp_path_factory, *JOB)
 
 
-def test_sigkill_then_resume_is_bit_identical(reference, tmp_path):
+@pytest.fixture(scope="module")
+def reference_single(tmp_path_factory):
+    return finished_job(tmp_path_factory, *SINGLE)
+
+
+@pytest.mark.parametrize("variant", ["her", "single"])
+def test_sigkill_then_resume_is_bit_identical(variant, request, tmp_path):
+    args, reference = (JOB, request.getfixturevalue("reference")) if variant == "her" else (
+        SINGLE, request.getfixturevalue("reference_single"))
     job = tmp_path / "job"
-    p = start(job, signal.SIGKILL)
+    p = start(job, signal.SIGKILL, args)
     assert p.returncode == -signal.SIGKILL
     assert not (job / "epochs.csv").exists()
     state = torch.load(job / "ckpt" / "last.pt", weights_only=False)
     assert state["position"] != (2, 3)  # stopped before the end
-    assert {c["file"] for c in state["buffer"]["chunks"]} <= {p.name for p in (job / "ckpt").glob("buffer_*.pt")}
-    r = train(*JOB, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
+    assert ("runs" in state["buffer"]) == (variant == "her")
+    assert manifest_files(state["buffer"]) <= chunk_files(job)
+    r = train(*args, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
     assert r.returncode == 0, r.stderr[-2000:]
     assert (job / "epochs.csv").read_bytes() == (reference / "epochs.csv").read_bytes()
-    assert not list((job / "ckpt").glob("buffer_*"))  # a finished job drops its replay chunks
+    assert not chunk_files(job)  # a finished job drops its replay chunks
     ref, res = (json.loads((d / "summary.json").read_text()) for d in (reference, job))
     assert res["env_steps"] == ref["env_steps"] and res["gradient_steps"] == ref["gradient_steps"]
 

@@ -90,3 +90,20 @@ def test_report_cells_match_the_jobs_own_summaries(pickplace_sweep, tmp_path):
             if t["mean"] is not None:
                 assert float(cell["mean"]) == pytest.approx(t["mean"])
 
+
+
+def test_a_job_without_hindsight_replay_is_its_own_condition(pickplace_sweep, tmp_path):
+    """The paper's DDPG row is DDPG + HER: a job with agent.her=none is reported beside it, not pooled."""
+    sweep = tmp_path / "sweep"
+    shutil.copytree(pickplace_sweep, sweep)
+    none = next(d for d in sweep.iterdir() if d.name.split("_")[2:3] == ["none"])
+    noher = sweep / "noher_job"
+    shutil.copytree(none, noher)
+    text = (noher / "config.yaml").read_text()
+    assert "her: future" in text
+    (noher / "config.yaml").write_text(text.replace("her: future", "her: none"))
+    out = tmp_path / "report"
+    run_ok("srs_torchrl.report", str(sweep), "--out", str(out), "--no-figures")
+    asym = {c["method"]: c for c in csv.DictReader((out / "asymptotic.csv").open())}
+    assert {"DDPG", "DDPG (no HER)"} <= set(asym)
+    assert asym["DDPG"]["paper_mean"] not in ("", "nan") and asym["DDPG (no HER)"]["paper_mean"] in ("", "nan")
