@@ -1,6 +1,10 @@
 """Env steps per second: the pick-and-place trainer beside the raw gymnasium env.
 
-    python benchmarks/pickplace_throughput.py [--seconds 20] [--workers 2] [--cycles 5]
+    python benchmarks/pickplace_throughput.py [--seconds 20] [--workers 2] [--cycles 5] [overrides ...]
+
+Extra arguments are Hydra overrides of the measured job (the default is ``env=pickplace``: the
+authors' multi-goal task with HER; e.g. ``agent.batch_size=256`` for Baselines' per-worker batch,
+``env.goal=single agent.her=none`` for the single-goal task without HER).
 
 Measures, one after the other in one process:
 
@@ -93,13 +97,15 @@ def main():
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--cycles", type=int, default=5)
     p.add_argument("--threads", type=int, default=1)
-    args = p.parse_args()
+    p.add_argument("--serial-only", action="store_true", help="skip the ParallelEnv measurements")
+    p.add_argument("overrides", nargs="*", help="Hydra overrides of the measured job")
+    args = p.parse_intermixed_args()
     torch.set_num_threads(args.threads)
-    out = {**run_header(), "workers": args.workers, "cycles": args.cycles}
+    out = {**run_header(), "workers": args.workers, "cycles": args.cycles, "overrides": args.overrides}
     out["raw_gymnasium"] = raw_gymnasium(args.seconds)
-    for parallel in (False, True):
+    for parallel in (False,) if args.serial_only else (False, True):
         name = "parallel" if parallel else "serial"
-        cfg = compose_cfg(args.workers, parallel, args.cycles)
+        cfg = compose_cfg(args.workers, parallel, args.cycles, args.overrides)
         out[f"torchrl_{name}_rollout"] = rollout_sps(cfg, args.seconds)
         out[f"trainer_{name}"] = trainer_sps(cfg)
     print(json.dumps(out, indent=1))

@@ -1,10 +1,14 @@
 # @package _global_
-# The paper's pick-and-place comparison: DDPG, HSRS, RSRS and NRS with the paper's runs (10),
-# env workers (10 per run), epochs (200) and eta (1), as one Hydra multirun:
+# The paper's pick-and-place comparison: DDPG (+ HER), HSRS, RSRS and NRS as the authors ran them
+# (env/pickplace.yaml, agent/pickplace.yaml: multi-goal, HER 'future' k 4, 6 workers, 200 epochs),
+# the paper's runs (10) and eta (1), as one Hydra multirun:
 #   python -m srs_torchrl.train experiment=paper_pickplace threads=8
+#   python -m srs_torchrl.train experiment=paper_pickplace agent.her=none   # the same four without HER
 #   python -m srs_torchrl.report outputs/multirun/<date>/<time>
-# Each job is hours of CPU (docs/benchmarks_pickplace.md); on a Slurm cluster add
-#   hydra/launcher=submitit_slurm hydra.launcher.partition=<partition> hydra.launcher.timeout_min=1440
+# Each job is days of CPU on a small machine (docs/benchmarks_pickplace.md: the estimate); on a
+# Slurm cluster, one job per node:
+#   hydra/launcher=submitit_slurm hydra.launcher.partition=<partition> hydra.launcher.cpus_per_task=16 \
+#   hydra.launcher.timeout_min=4320
 defaults:
   - override /env: pickplace
   - override /agent: pickplace
