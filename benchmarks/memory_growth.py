@@ -87,7 +87,9 @@ def pickplace(args) -> dict:
     cfg = compose_cfg("env=pickplace", "shaping=hsrs", f"runs={args.runs}", "epochs=1000", f"output_dir={tmp}",
                       "progress=false", "env.workers=2", "env.parallel=false", "agent.test_rollouts=2",
                       "agent.cycles=10",  # 10 cycles an epoch: the epoch ends (tests, the epoch log) recur too
-                      *args.overrides)
+                      # the job measured first (issue 16): single goal, no HER, Baselines' 2 rollouts of 256
+                      "env.goal=single", "agent.her=none", "agent.rollouts_per_cycle=2", "agent.batch_size=256",
+                      "agent.buffer_size=1000000", *args.overrides)
     torch.manual_seed(0)
     x = build_experiment(cfg)
     ag = cfg.agent
@@ -121,7 +123,19 @@ def pickplace(args) -> dict:
         pass
     finally:
         x.env.close()
-    out = {"job": f"pick-and-place {x.runs} runs x {x.workers} workers, cycles of {ag.batches} batches, "
+    # what the replay memory legitimately grows by: the bytes of the transitions stored after the
+    # warm-up, until the buffer is full (LazyTensorStorage allocates its capacity untouched)
+    buffers = getattr(x.buffer, "buffers", [x.buffer])
+    per_slot = sum(v.element_size() * v[0].numel() for v in buffers[0].storage[0:1].values(True, True))
+    per_cycle = ag.rollouts_per_cycle * x.workers * x.max_steps  # transitions per run and cycle
+    runs_per_storage = x.runs if len(buffers) == 1 else 1
+    capacity = len(buffers) * buffers[0].storage.max_size * runs_per_storage  # transitions, all runs
+    warm_n = min(10 * per_cycle * x.runs, capacity)
+    end_n = min(len(samples) * per_cycle * x.runs, capacity)
+    replay = {"replay_bytes_per_transition": per_slot // runs_per_storage,
+              "replay_transitions_stored": end_n, "replay_capacity_transitions": capacity,
+              "replay_growth_after_warmup_mb": round((end_n - warm_n) * per_slot / runs_per_storage / 2**20, 1)}
+    out = {**replay, "job": f"pick-and-place {x.runs} runs x {x.workers} workers, cycles of {ag.batches} batches, "
                   f"buffer {ag.buffer_size} slots" + (f", overrides {args.overrides}" if args.overrides else ""),
            "samples": samples}
     if args.diagnose:

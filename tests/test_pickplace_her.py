@@ -138,3 +138,63 @@ def test_goal_conditioned_env_keeps_the_three_entries_and_reseeds_goals():
         assert not torch.equal(goals[0][0], goals[0][1])  # every worker its own goal
     finally:
         x.env.close()
+
+
+class _Enough(Exception):
+    pass
+
+
+@pytest.mark.parametrize("her", ["future", "none"])
+def test_nothing_grows_per_cycle_once_the_replay_buffer_is_full(her):
+    """Structure, not timing (the RSS is measured in benchmarks/memory_growth.py): once the replay
+    buffer is full, the cycles leave no Python objects or tensors behind; only the epoch log grows,
+    by one row per run and epoch."""
+    import gc
+
+    overrides = ["shaping=hsrs", "env.workers=1", "agent.buffer_size=100", "agent.batch_size=16"]
+    overrides += HER if her != "none" else ["env.goal=single", "agent.her=none"]
+    x = build_fetch_experiment(make(overrides))
+    counts = []
+    try:
+        trainer = OffPolicyTrainer(x, epochs=50, cycles=2, rollouts_per_cycle=1, batches=2, test_rollouts=1)
+        learn = trainer._learn
+
+        def counted():
+            out = learn()
+            if len(x.buffer) == 100:  # full (2 runs x 1 worker: 50 transitions per run and cycle)
+                gc.collect()
+                objs = gc.get_objects()
+                counts.append((sum(isinstance(o, torch.Tensor) for o in objs), len(objs) - len(trainer.epoch_log.rows)))
+            if len(counts) == 10:
+                raise _Enough
+            return out
+
+        trainer._learn = counted
+        with pytest.raises(_Enough):
+            trainer.run()
+    finally:
+        x.env.close()
+    for position in (0, 1):  # the same cycle of each epoch (the epoch's sums live from its first cycle to its end)
+        tensors, objects = zip(*counts[2 + position::2])
+        assert len(set(tensors)) == 1, tensors
+        assert max(objects) - min(objects) <= 20, objects  # nothing per step (a cycle is 50 steps of each env)
+
+
+def test_her_buffer_samples_after_it_wraps_around():
+    """torchrl 0.14.1's HERReplayBuffer raises at the first sample after a full storage is extended
+    (its cache key compares cursor tensors); HindsightReplay keeps it working, goals within episodes."""
+    from tensordict import TensorDict
+
+    def episode(k):  # one 4-step episode per run whose achieved goals are all k
+        done = torch.tensor([False, False, False, True]).reshape(4, 1, 1).expand(4, 2, 1)
+        return TensorDict({"desired_goal": torch.full((4, 2, 3), -1.0),
+                           "next": {"achieved_goal": torch.full((4, 2, 3), float(k)), "env_reward": -torch.ones(4, 2, 1),
+                                    "done": done, "terminated": torch.zeros(4, 2, 1, dtype=torch.bool)}}, [4, 2])
+
+    rb = HindsightReplay(2, 8, 64, "future", 4, lambda td: torch.zeros_like(td["next", "env_reward"]), episode_steps=4)
+    for k in range(7):  # 28 transitions into 8 slots per run
+        rb.extend(episode(k))
+        batch = rb.sample()
+        goals = batch["desired_goal"][:, :51]  # the relabelled share: int(0.8 * 64)
+        assert bool((goals == batch["next", "achieved_goal"][:, :51]).all())  # from its own episode
+    assert len(rb) == 8 and rb.write_count == 28

@@ -23,9 +23,10 @@ from srs_torchrl.training.offpolicy import make_replay_buffer  # noqa: E402
 # HSRS: the learned potential's state is part of the checkpoint too
 JOB = ["env=pickplace", "shaping=hsrs", "runs=2", "epochs=2", "env.workers=1", "env.parallel=false",
        "agent.cycles=3", "agent.rollouts_per_cycle=1", "agent.batches=2", "agent.test_rollouts=1",
-       "agent.buffer_size=400", "agent.batch_size=32", "agent.hidden=16", "env.range_episodes=2", "progress=false",
+       "agent.buffer_size=200", "agent.batch_size=32", "agent.hidden=16", "env.range_episodes=2", "progress=false",
        "logger=none"]
 SINGLE = [*JOB, "env.goal=single", "agent.her=none"]
+# buffer_size 200 < 2 epochs x 3 cycles x 50 = 300 transitions per run: the replay wraps around before the end
 
 
 def chunk_files(job: Path) -> set:

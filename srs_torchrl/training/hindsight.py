@@ -25,6 +25,17 @@ What the relabelling changes, and what it keeps (the authors' sampler keeps ``rs
 
 Each buffer's capacity is rounded up to whole episodes, so an episode never straddles the
 storage's wrap-around (whose write cursor ``HERReplayBuffer`` treats as an episode boundary).
+
+A gap in torchrl 0.14.1, worked around with public API: ``HERReplayBuffer`` caches its episode
+boundaries under a key ``(len(storage), storage's last cursor, full)`` and compares keys with
+``!=``. After a multi-transition ``extend`` the cursor is an index tensor; once the storage is
+full its length no longer changes, the comparison reaches the two cursor tensors and raises
+("Boolean value of Tensor with more than one value is ambiguous") at the first ``sample`` after
+the buffer wraps. So whenever a buffer is full after an ``extend`` (or a checkpoint load), its
+last written transition is written again with ``storage.set(range(j, j + 1), ...)`` (the same
+data): the cursor is then a ``range``, which compares as a plain bool and resolves to the same
+last index. (Not done before the storage is full: a ``range`` write there lengthens the storage
+by one.) ``tests/test_pickplace_her.py`` samples across the wrap-around.
 """
 from __future__ import annotations
 
@@ -104,6 +115,16 @@ class HindsightReplay:
             raise ValueError(f"slots for {slots.batch_size[1]} runs, buffer for {self.runs}")
         for r, buffer in enumerate(self.buffers):
             buffer.extend(slots[:, r].contiguous())
+            self.cursor_as_range(buffer)
+
+    @staticmethod
+    def cursor_as_range(buffer: HERReplayBuffer) -> None:
+        """A full buffer: rewrites its last written transition through ``storage.set`` with a
+        ``range`` index, so that its last cursor is not a tensor (see the module docstring)."""
+        storage = buffer.storage
+        if len(buffer) == storage.max_size and buffer.write_count > 0:
+            j = (int(buffer.write_count) - 1) % storage.max_size
+            storage.set(range(j, j + 1), storage[j:j + 1].clone())
 
     def sample(self) -> TensorDictBase:
         """``[R, B]``: row ``r`` is ``batch_size`` transitions of run ``r``, a share relabelled (the
@@ -147,3 +168,4 @@ class HindsightCheckpoint:
             raise ValueError(f"the checkpoint holds {len(manifest['runs'])} runs' replay, this job {len(self.parts)}")
         for p, m in zip(self.parts, manifest["runs"]):
             p.load(m)
+            HindsightReplay.cursor_as_range(p.buffer)
