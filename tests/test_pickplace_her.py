@@ -118,6 +118,24 @@ def test_learned_potential_is_recomputed_from_the_stored_abstract_states_under_h
         x.env.close()
 
 
+def test_the_multi_goal_env_without_her_keeps_goals_and_rewards():
+    """DDPG without HER on the multi-goal task (the issue's comparison): the goal is stored and
+    observed, nothing is relabelled."""
+    cfg = make(["shaping=hsrs", "shaping.potential=counter", "env.goal=multi", "agent.her=none"])
+    x = build_fetch_experiment(cfg)
+    try:
+        assert not isinstance(x.buffer, HindsightReplay) and x.obs_keys == ("observation", "desired_goal")
+        trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=1, test_rollouts=0)
+        raw = collect(trainer, batches=1)
+        batch = trainer.sample()
+        assert batch["observation_norm"].shape[-1] == 28 and "desired_goal" in batch.keys()
+        goals = {tuple(g.tolist()) for g in raw[0]["desired_goal"].reshape(-1, 3)}
+        assert {tuple(g.tolist()) for g in batch["desired_goal"].reshape(-1, 3)} <= goals  # the episodes' own goals
+        trainer._learn()
+    finally:
+        x.env.close()
+
+
 def test_her_needs_the_multi_goal_env():
     with pytest.raises(ValueError, match="env.goal=multi"):
         build_fetch_experiment(make(["shaping=none", "env.goal=single", "agent.her=future"]))

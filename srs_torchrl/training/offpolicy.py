@@ -229,7 +229,8 @@ class OffPolicyTrainer:
     def _store(self, data: TensorDictBase) -> None:
         x = self.x
         her = isinstance(x.buffer, HindsightReplay)
-        keys = [k for k in (*STORED_KEYS, *(GOAL_KEYS if her else ())) if k in data.keys(True)]
+        extra = GOAL_KEYS if her else tuple(k for k in x.obs_keys if k not in STORED_KEYS)  # the goal, if observed
+        keys = [k for k in (*STORED_KEYS, *extra) if k in data.keys(True)]
         selected = data.select(*keys)
         if her:
             nxt = selected.get("next")
