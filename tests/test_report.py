@@ -152,13 +152,17 @@ def test_submitit_local_launcher(tmp_path):
 
 def test_every_experiment_preset_runs_on_a_tiny_budget(tmp_path):
     sweep = tmp_path / "sweep"
-    # the epoch-budget preset (paper_pickplace) runs in tests/test_report_pickplace.py
-    run_ok("srs_torchrl.train", "-m", "experiment=glob(*,exclude=*pickplace)", "runs=1", "episodes=2",
-           "env.max_steps=30", "progress=false", "logger=none", f"hydra.sweep.dir={sweep}")
+    # the epoch-budget presets (paper_pickplace, pickplace_single_goal, fetchreach_single_goal) run in
+    # tests/test_report_pickplace.py
+    epoch_presets = ["*pickplace*", "fetchreach*"]
+    run_ok("srs_torchrl.train", "-m", f"experiment=glob(*,exclude=[{','.join(epoch_presets)}])", "runs=1",
+           "episodes=2", "env.max_steps=30", "progress=false", "logger=none", f"hydra.sweep.dir={sweep}")
     jobs = list(sweep.glob("*/summary.json"))
     # one job per preset: fourrooms_authors, pinball_authors, paper_*, eta_grid_* (their own sweeps
     # are not expanded inside a command-line sweep over presets)
-    assert len(jobs) == len(list(Path(CONF_DIR, "experiment").glob("*.yaml"))) - 1
+    presets = [p for p in Path(CONF_DIR, "experiment").glob("*.yaml")
+               if "pickplace" not in p.stem and not p.stem.startswith("fetchreach")]
+    assert len(jobs) == len(presets)
 
 
 # -- the paper's convention, complete families, declared presets (constructed job directories) --

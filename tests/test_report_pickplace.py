@@ -107,3 +107,13 @@ def test_a_job_without_hindsight_replay_is_its_own_condition(pickplace_sweep, tm
     asym = {c["method"]: c for c in csv.DictReader((out / "asymptotic.csv").open())}
     assert {"DDPG", "DDPG (no HER)"} <= set(asym)
     assert asym["DDPG"]["paper_mean"] not in ("", "nan") and asym["DDPG (no HER)"]["paper_mean"] in ("", "nan")
+
+
+def test_the_single_goal_presets_run_on_a_tiny_budget(tmp_path):
+    """experiment=pickplace_single_goal and experiment=fetchreach_single_goal (epoch budgets, no HER).
+    One job each: a command-line sweep over presets composes its first config without them."""
+    for preset in ("pickplace_single_goal", "fetchreach_single_goal"):
+        job = tmp_path / preset
+        run_ok("srs_torchrl.train", f"experiment={preset}", *TINY, f"hydra.run.dir={job}")
+        text = (job / "config.yaml").read_text()
+        assert (job / "summary.json").is_file() and "goal: single" in text and "her: none" in text
