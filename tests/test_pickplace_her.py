@@ -206,8 +206,9 @@ def test_her_buffer_samples_after_it_wraps_around():
     def episode(k):  # one 4-step episode per run whose achieved goals are all k
         done = torch.tensor([False, False, False, True]).reshape(4, 1, 1).expand(4, 2, 1)
         return TensorDict({"desired_goal": torch.full((4, 2, 3), -1.0),
-                           "next": {"achieved_goal": torch.full((4, 2, 3), float(k)), "env_reward": -torch.ones(4, 2, 1),
-                                    "done": done, "terminated": torch.zeros(4, 2, 1, dtype=torch.bool)}}, [4, 2])
+                           "next": {"achieved_goal": torch.full((4, 2, 3), float(k)),
+                                    "env_reward": -torch.ones(4, 2, 1), "done": done,
+                                    "terminated": torch.zeros(4, 2, 1, dtype=torch.bool)}}, [4, 2])
 
     rb = HindsightReplay(2, 8, 64, "future", 4, lambda td: torch.zeros_like(td["next", "env_reward"]), episode_steps=4)
     for k in range(7):  # 28 transitions into 8 slots per run
