@@ -245,12 +245,17 @@ def _multi_entry_point(base_id: str, max_episode_steps: int = 50, **kwargs):
 
 def register_multi_goal(base_id: str) -> str:
     """Registers ``srs_torchrl_goal/<base_id>`` (:class:`MultiGoalFetch`) with gymnasium (idempotent)."""
-    env_id = MULTI_PREFIX + base_id
+    return _register(MULTI_PREFIX + base_id, base_id, _multi_entry_point)
+
+
+def _register(env_id: str, base_id: str, entry_point) -> str:
+    """Registers ``env_id`` as ``entry_point(base_id, ...)`` with gymnasium, once; a clear error
+    when ``base_id`` is not a registered env."""
     if env_id not in gym.registry:
         if base_id not in gym.registry:
             fetch = sorted(k for k in gym.registry if k.startswith("Fetch"))
             raise ValueError(f"env.gym_id={base_id!r} is not a registered gymnasium env (Fetch tasks: {fetch})")
-        gym.register(id=env_id, entry_point=functools.partial(_multi_entry_point, base_id), disable_env_checker=True)
+        gym.register(id=env_id, entry_point=functools.partial(entry_point, base_id), disable_env_checker=True)
     return env_id
 
 
@@ -262,13 +267,7 @@ def _entry_point(base_id: str, task_seed: int = 0, fix_goal: bool = True, fix_ob
 
 def register_single_goal(base_id: str) -> str:
     """Registers ``srs_torchrl/<base_id>`` with gymnasium (idempotent) and returns the new id."""
-    env_id = PREFIX + base_id
-    if env_id not in gym.registry:
-        if base_id not in gym.registry:
-            fetch = sorted(k for k in gym.registry if k.startswith("Fetch"))
-            raise ValueError(f"env.gym_id={base_id!r} is not a registered gymnasium env (Fetch tasks: {fetch})")
-        gym.register(id=env_id, entry_point=functools.partial(_entry_point, base_id), disable_env_checker=True)
-    return env_id
+    return _register(PREFIX + base_id, base_id, _entry_point)
 
 
 def make_fetch_env(base_id: str = "FetchPickAndPlace-v4", task_seed: int = 0, max_steps: int = 50,
