@@ -235,8 +235,8 @@ class FusedSARSAEngine(FusedEngine):
             0 if self.max_steps is None else int(self.max_steps), self.shaping is not None, t["new_node"],
             t["advanced"], t["on_subgoal"], t["potential"], t["row_of"], t["node0"], t["count0"], t["phi0"],
             self.shaping is not None and self.shaping.terminal_potential == "zero", self.gamma, self.lr,
-            self._fused_update, self.temperature, self.x.loss.target == "expected", log["steps"], log["terminated"], log["env_return"],
-            log["shaped_return"], log["subgoals"], t["filled"], out)
+            self._fused_update, self.temperature, self.x.loss.target == "expected", log["steps"],
+            log["terminated"], log["env_return"], log["shaped_return"], log["subgoals"], t["filled"], out)
         self.stats.env_steps += int(out[1])
         if status == sarsa_numba.STATUS_COUNT_OVERFLOW:
             raise RuntimeError(f"run {int(self.idx[int(out[4])])} counted more subgoals than its series has: the "
@@ -255,8 +255,8 @@ class FusedSARSAEngine(FusedEngine):
             if not bool(keep.any()):
                 return True
             if not bool(keep.all()):
+                # (The torch kernel's shaping rows, FusedEngine._rows, are not rebuilt: the loop
+                # reads its tables by env, not by slot.)
                 for name in self.STATE:
                     setattr(self, name, getattr(self, name)[keep])
-                if self.shaping is not None:
-                    self._rows()
         return False
