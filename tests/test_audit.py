@@ -2,17 +2,15 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from entrypoints import run_module
 
 
 def audit(tmp_path: Path, *args: str):
     job = tmp_path / "audit"
-    r = subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.audit", *args, f"hydra.run.dir={job}"],
-                       capture_output=True, text=True, timeout=300)
+    r = run_module("srs_torchrl.audit", *args, f"hydra.run.dir={job}", timeout=300)
     report = json.loads((job / "audit.json").read_text()) if (job / "audit.json").is_file() else None
     return r, report
 

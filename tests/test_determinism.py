@@ -2,11 +2,10 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 import yaml
+from entrypoints import train
 
 TINY = ["runs=2", "episodes=3", "env.max_steps=60", "progress=false", "logger=none"]
 
@@ -27,8 +26,7 @@ def jobs(tmp_path_factory):
     out = {}
     for name, seed in (("a", 3), ("b", 3), ("c", 4)):
         job = tmp / name
-        r = subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", *common, f"seed={seed}",
-                            f"hydra.run.dir={job}"], capture_output=True, text=True, timeout=300)
+        r = train(*common, f"seed={seed}", f"hydra.run.dir={job}", timeout=300)
         assert r.returncode == 0, r.stderr[-3000:]
         out[name] = job
     return out

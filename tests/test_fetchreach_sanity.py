@@ -10,10 +10,9 @@ per run) to 16.
 from __future__ import annotations
 
 import csv
-import subprocess
-import sys
 
 import pytest
+from entrypoints import train
 
 pytest.importorskip("gymnasium_robotics")
 
@@ -21,10 +20,8 @@ pytest.importorskip("gymnasium_robotics")
 @pytest.mark.slow
 def test_ddpg_learns_single_goal_fetch_reach(tmp_path):
     job = tmp_path / "job"
-    r = subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", "experiment=fetchreach_single_goal",
-                        "seed=0",
-                        "progress=false", "logger=none", f"hydra.run.dir={job}"],
-                       capture_output=True, text=True, timeout=3600)
+    r = train("experiment=fetchreach_single_goal", "seed=0", "progress=false", "logger=none", f"hydra.run.dir={job}",
+              timeout=3600)
     assert r.returncode == 0, r.stderr[-3000:]
     rows = list(csv.DictReader((job / "epochs.csv").open()))
     runs = sorted({int(row["run"]) for row in rows})
@@ -43,9 +40,7 @@ def test_ddpg_her_learns_fetch_reach_within_five_epochs(tmp_path):
     policy; every run's greedy test episodes reach their goals (>= 0.9) by epoch 5 (measured on
     seeds 0, 1, 2 in docs/benchmarks_pickplace.md)."""
     job = tmp_path / "job"
-    r = subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", "env=fetchreach", "seed=0",
-                        "progress=false", "logger=none", f"hydra.run.dir={job}"],
-                       capture_output=True, text=True, timeout=3600)
+    r = train("env=fetchreach", "seed=0", "progress=false", "logger=none", f"hydra.run.dir={job}", timeout=3600)
     assert r.returncode == 0, r.stderr[-3000:]
     rows = list(csv.DictReader((job / "epochs.csv").open()))
     assert sorted({int(row["run"]) for row in rows}) == [0, 1, 2]

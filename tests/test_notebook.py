@@ -1,11 +1,10 @@
 """notebooks/analysis.ipynb runs top to bottom on a tiny real job."""
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from entrypoints import train
 
 NOTEBOOK = Path(__file__).resolve().parent.parent / "notebooks" / "analysis.ipynb"
 
@@ -14,9 +13,8 @@ def test_analysis_notebook_executes(tmp_path, monkeypatch):
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")
     sweep = tmp_path / "sweep"
-    r = subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", "-m", "shaping=none,hsrs", "runs=2",
-                        "episodes=4", "env.max_steps=80", "progress=false", "logger=none", f"hydra.sweep.dir={sweep}"],
-                       capture_output=True, text=True, timeout=300)
+    r = train("-m", "shaping=none,hsrs", "runs=2", "episodes=4", "env.max_steps=80", "progress=false", "logger=none",
+              f"hydra.sweep.dir={sweep}", timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     monkeypatch.setenv("SRS_OUTPUTS", str(sweep))
     monkeypatch.setenv("MPLBACKEND", "Agg")

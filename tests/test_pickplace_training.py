@@ -3,11 +3,10 @@ from __future__ import annotations
 
 import csv
 import json
-import subprocess
-import sys
 
 import pytest
 import torch
+from entrypoints import train
 
 pytest.importorskip("gymnasium_robotics")
 
@@ -151,11 +150,6 @@ def test_learned_potential_shaping_is_recomputed_at_sample_time():
         torch.testing.assert_close(batch["next", "reward"].squeeze(-1), expected)
     finally:
         x.env.close()
-
-
-def train(*args):
-    return subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", *args], capture_output=True,
-                          text=True, timeout=300)
 
 
 def test_entry_point_runs_pickplace_hsrs(tmp_path):

@@ -5,12 +5,11 @@ import csv
 import json
 import logging
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import torch
+from entrypoints import run_module, train
 from hydra import compose, initialize_config_dir
 
 from srs_torchrl.config import register_configs
@@ -32,11 +31,6 @@ polygon 0.0 1.0 0.0 0.99 1.0 0.99 1.0 1.0
 polygon 1.0 1.0 0.99 1.0 0.99 0.0 1.0 0.0
 polygon 0.4 0.4 0.6 0.4 0.6 0.6 0.4 0.6
 """
-
-
-def train(*args):
-    return subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", *args],
-                          capture_output=True, text=True, timeout=300)
 
 
 def read_episodes(job: Path):
@@ -153,8 +147,7 @@ def test_render_a_state_with_subgoals(tmp_path):
     assert out.read_bytes()[:4] == PNG
     ax = draw_pinball("hard", subgoals={1: [[0.5, 0.5]], 2: [[0.3, 0.3], [0.6, 0.2]]}, radius=0.05)
     assert len(ax.patches) == len(PinballMap.standard("hard").polygons) + 1 + 3  # polygons, target, subgoals
-    r = subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.plots.pinball", "--subgoals", "random",
-                        "--state", "0.5", "0.5", "0", "0", "--out", str(tmp_path / "cli.png")],
-                       capture_output=True, text=True, timeout=120)
+    r = run_module("srs_torchrl.plots.pinball", "--subgoals", "random", "--state", "0.5", "0.5", "0", "0", "--out",
+                   str(tmp_path / "cli.png"), timeout=120)
     assert r.returncode == 0, r.stderr[-2000:]
     assert (tmp_path / "cli.png").read_bytes()[:4] == PNG

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 import signal
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -18,7 +17,7 @@ ENGINE_JOBS = {"collector": [*JOB, "engine=collector"],
                          "engine=fused", "kernel=numba"]}
 
 
-def start(job: Path, sig, engine_job=JOB) -> subprocess.Popen:
+def start(job: Path, sig, engine_job=JOB):
     return start_and_stop(job, sig, *engine_job, "checkpoint_interval_s=0.2", after_s=0.5)
 
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import signal
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -39,7 +38,7 @@ def manifest_files(manifest: dict) -> set:
     return {c["file"] for c in manifest["chunks"]}
 
 
-def start(job: Path, sig, args=JOB) -> subprocess.Popen:
+def start(job: Path, sig, args=JOB):
     return start_and_stop(job, sig, *args, "checkpoint_interval_s=0")
 
 

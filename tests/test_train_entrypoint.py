@@ -1,20 +1,15 @@
-"""The real entry point, `python -m srs_torchrl.train`, with tiny budgets in subprocesses."""
+"""The real entry point, `python -m srs_torchrl.train`, with tiny budgets in their own processes
+(tests/entrypoints.py)."""
 from __future__ import annotations
 
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from entrypoints import train
 
 TINY = ["runs=2", "episodes=3", "env.max_steps=60", "progress=false"]
-
-
-def train(*args, cwd=None):
-    return subprocess.run([sys.executable, "-W", "ignore", "-m", "srs_torchrl.train", *args],
-                          capture_output=True, text=True, timeout=300, cwd=cwd)
 
 
 def read_episodes(job: Path):
