@@ -45,8 +45,10 @@ def run_suite(mode: str) -> dict:
     r = subprocess.run([*cmd, "-p", "no:cacheprovider"], cwd=ROOT, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     summary = [line for line in r.stdout.splitlines() if re.search(r"\d+ (passed|failed)", line)]
+    failed = [line for line in r.stdout.splitlines() if line.startswith(("FAILED", "ERROR"))]
     return {"mode": mode, "wall_s": round(wall, 1), "returncode": r.returncode,
-            "pytest": summary[-1].strip("= ") if summary else r.stdout[-500:], "loadavg_before": load}
+            "pytest": summary[-1].strip("= ") if summary else r.stdout[-500:], "failed": failed,
+            "loadavg_before": load}
 
 
 def main() -> None:
