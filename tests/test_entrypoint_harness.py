@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from entrypoints import WarmProcess, module_cmd
@@ -69,15 +70,33 @@ def test_a_warm_process_ends_as_a_fresh_interpreter_does(probe, how):
     assert last_line(w[2]) == last_line(f[2])
 
 
-def test_signals_reach_a_warm_process(probe):
-    p = WarmProcess("srs_probe_module", ["wait"], cwd=probe)
+def interrupted(p, wait_s: float = 5.0):
+    """SIGINT once the probe waits; its exit status, or None if it is still running ``wait_s`` later
+    (an inherited ignored SIGINT, as under a shell's ``&``, is kept by a fresh python too)."""
     deadline = time.time() + 60
-    while "waiting" not in open(p.stdout.name).read():
+    while "waiting" not in Path(p.stdout.name if isinstance(p, WarmProcess) else p.out).read_text():
         assert p.poll() is None and time.time() < deadline
         time.sleep(0.02)
-    p.send_signal(signal.SIGINT)  # Python's own handler: KeyboardInterrupt, then death by SIGINT
-    assert p.wait(timeout=30) == -signal.SIGINT
-    assert "KeyboardInterrupt" in p.stderr.read()
+    p.send_signal(signal.SIGINT)
+    try:
+        return p.wait(timeout=wait_s)
+    except subprocess.TimeoutExpired:
+        return None
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait(timeout=30)
+
+
+def test_signals_reach_a_warm_process_as_a_fresh_one(probe):
+    with open(probe / "fresh.out", "w") as out:
+        f = subprocess.Popen(module_cmd("srs_probe_module", "wait"), cwd=probe, stdout=out, stderr=subprocess.DEVNULL)
+        f.out = probe / "fresh.out"
+        fresh_code = interrupted(f)
+    w = WarmProcess("srs_probe_module", ["wait"], cwd=probe)
+    assert interrupted(w) == fresh_code  # -SIGINT (KeyboardInterrupt, then death by SIGINT), or ignored by both
+    if fresh_code is not None:
+        assert "KeyboardInterrupt" in w.stderr.read()
     q = WarmProcess("srs_probe_module", ["wait"], cwd=probe)
     os.kill(q.pid, signal.SIGKILL)
     assert q.wait(timeout=30) == -signal.SIGKILL
