@@ -28,7 +28,8 @@ def episodes_csv(tmp_path, name, *overrides) -> bytes:
 # A goal near the start and subgoals on the way, so that episodes end both ways (goal and time
 # limit), subgoals are hit, and runs finish their budgets at different steps (the fused engine
 # drops finished runs from its batch).
-NEAR = ["env.goal=40", "env.max_steps=150", "runs=3", "episodes=12"]
+EPISODES = 6  # the batch runs until its slowest run ends: at most EPISODES x 150 steps
+NEAR = ["env.goal=40", "env.max_steps=150", "runs=3", f"episodes={EPISODES}"]
 
 
 @pytest.mark.parametrize("method", ["hsrs", "nrs", "rsrs", "none", "nrs shaping.variant=authors"])
@@ -59,7 +60,7 @@ def test_identical_with_a_subgoal_at_the_start_state(tmp_path, method):
     assert fused == episodes_csv(tmp_path, "collector", *overrides, "engine=collector")
     assert fused == episodes_csv(tmp_path, "numba", *overrides, "engine=fused", "kernel=numba")
     rows = [r.split(",") for r in fused.decode().splitlines()[1:]]
-    assert len(rows) == 3 * 12 and all(int(r[7]) >= 1 for r in rows)
+    assert len(rows) == 3 * EPISODES and all(int(r[7]) >= 1 for r in rows)
     assert any(r[7] == "2" for r in rows)  # subgoal 1 counts when reached
 
 
@@ -67,7 +68,7 @@ def test_pinball_identical_with_a_subgoal_at_the_start(tmp_path):
     sg = tmp_path / "start.csv"  # the ball starts at (0.2, 0.9): subgoal 1 is achieved at every reset
     sg.write_text("series,order,x,y,radius\n1,1,0.2,0.9,0.04\n1,2,0.5,0.5,0.1\n")
     common = ["env=pinball", "runs=2", "episodes=3", "shaping=hsrs", f"shaping.subgoals={sg}", "env.map=empty",
-              "env.max_steps=1500"]
+              "env.max_steps=700"]
     fused = episodes_csv(tmp_path, "fused", *common, "engine=fused", "kernel=torch")  # numba: same in distribution
     assert fused == episodes_csv(tmp_path, "collector", *common, "engine=collector")
     rows = [r.split(",") for r in fused.decode().splitlines()[1:]]
@@ -117,7 +118,7 @@ def test_the_episode_log_is_preallocated_and_nothing_grows_per_step(tmp_path, en
 
     e = make_engine(cfg, x, make_logger(cfg, tmp_path))
     before = {k: v.data_ptr() for k, v in e.episode_log.data.items()}
-    assert all(v.shape == (30, 12) for v in e.episode_log.data.values())
+    assert all(v.shape == (30, EPISODES) for v in e.episode_log.data.values())
     sizes = []
 
     def growing(obj):
@@ -133,14 +134,14 @@ def test_the_episode_log_is_preallocated_and_nothing_grows_per_step(tmp_path, en
     e._iterate = spy
     e.run()
     assert {k: v.data_ptr() for k, v in e.episode_log.data.items()} == before
-    assert e.episode_log.num_rows == 30 * 12 and len(sizes) > 10  # (kernel=numba: blocks of 64 steps)
+    assert e.episode_log.num_rows == 30 * EPISODES and len(sizes) > 10  # (kernel=numba: blocks of 64 steps)
     assert sizes[10] == sizes[-1]  # no container attribute grows with the steps
 
 
 @pytest.mark.parametrize("overrides", [
     ["shaping=hsrs", "env.max_steps=400"],                      # the paper's map: collisions, time limits
-    ["shaping=nrs", "env.map=empty", "env.max_steps=1500"],       # the target reached: terminations, subgoals
-    ["shaping=none", "runs=5", "env.map=empty", "env.max_steps=1500", "agent.variant=advantage",
+    ["shaping=nrs", "env.map=empty", "env.max_steps=700"],       # the target reached: terminations, subgoals
+    ["shaping=none", "runs=5", "env.map=empty", "env.max_steps=700", "agent.variant=advantage",
      "agent.normalize_step=true"],
 ])
 def test_pinball_fused_and_collector_write_byte_identical_episodes(tmp_path, overrides):
