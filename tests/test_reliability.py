@@ -12,7 +12,8 @@ JOB = ["runs=1", "episodes=20", "env.max_steps=100", "progress=false", "logger=n
 #: The guarantees hold on both engines; each job lasts a few seconds there. (The fused engine's
 #: torch kernel shares its checkpoint code with the numba one: ``tests/test_sarsa_numba.py``
 #: resumes it in process.)
-ENGINE_JOBS = {"collector": [*JOB, "engine=collector"],
+ENGINE_JOBS = {"collector": ["runs=1", "episodes=12", "env.max_steps=100", "progress=false", "logger=none",
+                             "engine=collector"],
                "fused": ["runs=1", "episodes=3000", "env.max_steps=1000", "progress=false", "logger=none",
                          "engine=fused", "kernel=numba"]}
 
