@@ -38,7 +38,9 @@ import warnings
 import weakref
 from pathlib import Path
 
-FRESH = os.environ.get("SRS_TESTS_FRESH_INTERPRETERS", "") not in ("", "0")
+# (no fork server, as on Windows: fresh interpreters)
+FRESH = (os.environ.get("SRS_TESTS_FRESH_INTERPRETERS", "") not in ("", "0")
+         or "forkserver" not in multiprocessing.get_all_start_methods())
 
 # The imports every entry point pays before its own code runs (``python -X importtime``): the fork
 # server imports them once. Nothing here reads a config, creates a thread or touches a job.

@@ -2,6 +2,7 @@
 the same exit status, stdout and stderr as a fresh interpreter for each way a module can end."""
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
 import subprocess
@@ -11,6 +12,9 @@ from pathlib import Path
 
 import pytest
 from entrypoints import WarmProcess, module_cmd
+
+pytestmark = pytest.mark.skipif("forkserver" not in multiprocessing.get_all_start_methods(),
+                                reason="no fork server here: the entry point tests use fresh interpreters")
 
 PROBE = '''
 import atexit, os, sys, warnings
