@@ -10,8 +10,10 @@ working directory, the environment and the warning filter, runs the module as ``
 (``runpy``, the mechanism of ``-m``), exits with its exit status (``sys.exit`` codes, 1 and a
 traceback for an uncaught exception, ``-signum`` when killed), and its stdout/stderr are file
 descriptors 1 and 2 redirected to files, so C-level output and child processes' output are
-captured too. Signals reach it as they reach a fresh interpreter (the fork server restores
-Python's SIGINT handler in each child).
+captured too. Signals reach it as they reach a fresh interpreter: the fork server gives each child
+the SIGINT disposition it started with (Python's handler, or an ignored SIGINT inherited from a
+background shell, which a fresh interpreter keeps too). One difference: ``sys.path`` is the pytest
+worker's (the ``tests/`` folder included) with the working directory put first, as ``-m`` does.
 
 What a warm process does not test is interpreter start-up itself: an import that fails only in a
 fresh interpreter, or an entry point that is not installed. Those are ``tests/test_packaging.py``'s
