@@ -6,8 +6,8 @@ defaults:
   - env: fourrooms        # the domain and its paper settings: fourrooms | pinball | pickplace (| fetchreach)
   - agent: ${env}         # the domain's learner (fourrooms -> sarsa, pinball -> actor_critic, pickplace -> ddpg)
   - logger: tensorboard   # tensorboard | none
-  - experiment: null      # presets that change several groups: fourrooms_authors, pinball_authors
-  - _self_
+  - _self_                # before the experiment: a preset may override this file's keys (reproduces)
+  - experiment: null      # presets that change several groups: paper_text_fourrooms, paper_fourrooms, ...
 
 # Independent runs per subgoal series (four-rooms: 10 human series x 100 = 1000 envs); a domain
 # may set its own (pickplace: env.runs = 10, the paper's 10 learnings).
@@ -26,9 +26,11 @@ compile: false     # engine=fused kernel=torch: torch.compile its step (same out
 progress: true
 checkpoint_interval_s: 120  # a checkpoint every 2 minutes, at the end and on Ctrl-C
 resume: null       # resume=<job dir>: continue a stopped job (give the same overrides)
-# reproduces (paper | authors; default null, in TrainConfig): set by a reproduction preset, and the report
-# shows the paper's numbers beside its jobs. Not set here: this file's values (_self_) come after the
-# experiment preset, so a key here would override the preset's.
+# The reproduction the job declares (paper | authors | null): the report shows the paper's numbers
+# beside such jobs, marked where our eta differs from the paper's text. The domains' defaults are the
+# authors' code values (env/*.yaml, agent/*.yaml), which reproduce the paper's table; a preset with
+# the text's values (experiment=paper_text_fourrooms) sets `paper`.
+reproduces: authors
 
 hydra:
   run:

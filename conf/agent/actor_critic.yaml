@@ -4,7 +4,7 @@ defaults:
   - _self_
 
 name: actor_critic
-lr: 0.01              # paper text, actor and critic (the authors' configs: 0.001, see experiment=pinball_authors)
+lr: 0.01              # the paper's text, actor and critic (pinball uses the authors' 0.001: agent/pinball.yaml)
 actor_lr: null        # null = lr
 critic_lr: null       # null = lr
 gamma: 0.99

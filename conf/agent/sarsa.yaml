@@ -4,7 +4,7 @@ defaults:
   - _self_
 
 name: sarsa
-lr: 0.01           # paper text (the authors' code: 0.25, see experiment=fourrooms_authors)
+lr: 0.01           # the paper's text (four-rooms uses the authors' 0.25: agent/fourrooms.yaml)
 gamma: 0.99
 temperature: 0.01  # softmax temperature; the paper does not state it, the authors' code used 0.01
 target: sarsa      # sarsa: executed next action | expected | fresh (authors': a fresh sample)

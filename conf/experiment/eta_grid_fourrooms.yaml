@@ -3,6 +3,7 @@
 #   python -m srs_torchrl.train experiment=eta_grid_fourrooms
 #   python -m srs_torchrl.report outputs/multirun/<date>/<time>     # writes eta_grid_fourrooms.png
 defaults:
+  - paper_text_fourrooms    # the text's values (lr, eta, slip / reward, normalisation)
   - override /env: fourrooms
 
 hydra:

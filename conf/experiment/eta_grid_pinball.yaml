@@ -3,6 +3,7 @@
 #   python -m srs_torchrl.train experiment=eta_grid_pinball
 #   python -m srs_torchrl.report outputs/multirun/<date>/<time>
 defaults:
+  - paper_text_pinball    # the text's values (lr, eta, slip / reward, normalisation)
   - override /env: pinball
   - override /agent: pinball
 

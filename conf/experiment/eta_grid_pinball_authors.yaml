@@ -1,7 +1,7 @@
 # @package _global_
 # The paper's pinball eta grid (10, 100, 1000, 10000 for HSRS, RSRS and NRS) with the learner of
-# the authors' code (experiment=paper_pinball_authors: lr 0.001 with the step divided by
-# ||phi(s)||, rewards clipped to +10000 only; sources in that file), two jobs at a time. The
+# the authors' code (the domain's defaults: lr 0.001 with the step divided by ||phi(s)||, rewards
+# clipped to +10000 only; sources in experiment=paper_pinball_authors), two jobs at a time. The
 # paper's text learner (lr 0.01, unnormalised; experiment=eta_grid_pinball) diverges.
 #   python -m srs_torchrl.train experiment=eta_grid_pinball_authors runs=2   # the reduced scale of docs/results
 #   python -m srs_torchrl.report outputs/multirun/<date>/<time>
@@ -11,11 +11,6 @@ defaults:
   - override /hydra/launcher: joblib
 
 reproduces: authors
-agent:
-  lr: 0.001
-  normalize_step: true
-env:
-  reward_mode: goal_only
 
 hydra:
   mode: MULTIRUN

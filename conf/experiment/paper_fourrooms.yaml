@@ -6,11 +6,11 @@
 #   python -m srs_torchrl.report outputs/multirun/<date>/<time>
 # The authors' code values instead: experiment=paper_fourrooms_authors.
 defaults:
+  - paper_text_fourrooms    # the text's values (lr, eta, slip / reward, normalisation)
   - override /env: fourrooms
   - override /agent: fourrooms
   - override /hydra/launcher: joblib
 
-reproduces: paper
 
 hydra:
   mode: MULTIRUN

@@ -6,11 +6,11 @@
 #   python -m srs_torchrl.train experiment=paper_pinball runs=10   # 10 series x 10 runs (1/10 scale)
 # The authors' code values instead: experiment=paper_pinball_authors.
 defaults:
+  - paper_text_pinball    # the text's values (lr, eta, slip / reward, normalisation)
   - override /env: pinball
   - override /agent: pinball
   - override /hydra/launcher: joblib
 
-reproduces: paper
 
 hydra:
   mode: MULTIRUN
