@@ -29,7 +29,7 @@ def episodes_csv(tmp_path, name, *overrides) -> bytes:
 # limit), subgoals are hit, and runs finish their budgets at different steps (the fused engine
 # drops finished runs from its batch).
 EPISODES = 6  # the batch runs until its slowest run ends: at most EPISODES x 150 steps
-NEAR = ["env.goal=40", "env.max_steps=150", "runs=3", f"episodes={EPISODES}"]
+NEAR = ["env.goal=40", "env.max_steps=150", "runs=3", f"episodes={EPISODES}", "env.slip=0.3333333333333333"]  # slip on
 
 
 @pytest.mark.parametrize("method", ["hsrs", "nrs", "rsrs", "none", "nrs shaping.variant=authors"])
@@ -138,20 +138,7 @@ def test_the_episode_log_is_preallocated_and_nothing_grows_per_step(tmp_path, en
     assert sizes[10] == sizes[-1]  # no container attribute grows with the steps
 
 
-@pytest.mark.parametrize("overrides", [
-    ["shaping=hsrs", "env.max_steps=400"],                      # the paper's map: collisions, time limits
-    ["shaping=nrs", "env.map=empty", "env.max_steps=700"],       # the target reached: terminations, subgoals
-    ["shaping=none", "runs=5", "env.map=empty", "env.max_steps=700", "agent.variant=advantage",
-     "agent.normalize_step=true"],
-])
-def test_pinball_fused_and_collector_write_byte_identical_episodes(tmp_path, overrides):
-    common = ["env=pinball", "runs=1", "episodes=3", *overrides]  # runs=1: one run per human series (10)
-    fused = episodes_csv(tmp_path, "fused", *common, "engine=fused", "kernel=torch")  # kernel=numba: tests/test_pinball_kernel.py
-    assert fused == episodes_csv(tmp_path, "collector", *common, "engine=collector")
-    rows = [r.split(",") for r in fused.decode().splitlines()[1:]]
-    assert len(rows) == 3 * len({r[0] for r in rows}) >= 15
-    if "env.map=empty" in overrides:
-        assert {r[4] for r in rows} == {"0", "1"}
+# The pinball engines' step-by-step agreement (parameters and episodes): tests/test_engine_stepwise.py.
 
 
 def test_pinball_auto_is_fused_on_one_start_and_collector_on_several(tmp_path):

@@ -8,6 +8,8 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from srs_torchrl.agents.fixed_order import fixed_order_sum
+
 __all__ = ["FourierBasis"]
 
 
@@ -58,6 +60,9 @@ class FourierBasis(nn.Module):
         self.register_buffer("low", low)
         self.register_buffer("scale", 1.0 / (high - low))
         self.register_buffer("coefficients", coefficients.reshape(-1, d))  # [F, d]
+        # [d, F] in the features' dtype for forward (not saved: derived from `coefficients`)
+        self.register_buffer("_coefficients_t", coefficients.reshape(-1, d).T.to(dtype).contiguous(),
+                             persistent=False)
 
     @property
     def state_dim(self) -> int:
@@ -72,13 +77,11 @@ class FourierBasis(nn.Module):
         if state.shape[-1] != self.state_dim:
             raise ValueError(f"state has {state.shape[-1]} dims, the basis expects {self.state_dim}")
         scaled = ((state.to(torch.float64) - self.low) * self.scale).to(self.dtype)
-        flat = scaled.reshape(-1, scaled.shape[-1])
-        # A one-row product takes a matrix-vector kernel whose rounding differs from the matrix
-        # kernel's; two rows keep every state's features the same numbers whatever the batch
-        # (the fused engine steps a shrinking batch of runs and must match the Collector's).
-        rows = flat if flat.shape[0] != 1 else torch.cat((flat, flat))
-        out = (rows @ self.coefficients.T.to(self.dtype))[: flat.shape[0]]
-        return torch.cos(math.pi * out).reshape(*scaled.shape[:-1], -1)
+        # c . s~ as products summed in a fixed order (fixed_order_sum), not a matmul: a BLAS
+        # kernel's rounding may depend on the row's place and address in the batch (issue 21), and
+        # the fused engine steps a shrinking batch of runs that must match the Collector's.
+        out = fixed_order_sum(scaled.unsqueeze(-1) * self._coefficients_t, dim=-2)  # [..., d, F] summed over d
+        return torch.cos(math.pi * out)
 
     def extra_repr(self) -> str:
         return f"state_dim={self.state_dim}, order={self.order}, num_features={self.num_features}"

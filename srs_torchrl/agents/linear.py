@@ -6,6 +6,7 @@ from tensordict.nn import InteractionType, TensorDictModule, TensorDictSequentia
 from torch import nn
 from torchrl.modules import ProbabilisticActor
 
+from srs_torchrl.agents.fixed_order import per_run_matmul, per_run_outer_sum
 from srs_torchrl.agents.linear_actor_critic import linear_values
 from srs_torchrl.agents.qtable import GumbelCategorical
 
@@ -13,22 +14,20 @@ __all__ = ["LinearHead", "linear_critic", "softmax_actor"]
 
 
 class _BatchedLinear(torch.autograd.Function):
-    """``bmm(x [R, T, F], w [R, F, A])`` whose weight gradient for ``T = 1`` is a broadcast outer
-    product: the same numbers as autograd's ``bmm`` backward, which is a K=1 batched matmul
-    and about ten times slower on a CPU (a third of a 1000-run pinball update)."""
+    """``x [R, T, F] @ w [R, F, A]`` per run, forward and backward in
+    :mod:`~srs_torchrl.agents.fixed_order`'s position-independent form (the fused engine's
+    numbers: a run's result does not depend on its batch position)."""
 
     @staticmethod
     def forward(ctx, x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
         ctx.save_for_backward(x, w)
-        return torch.bmm(x, w)
+        return per_run_matmul(x, w)
 
     @staticmethod
     def backward(ctx, grad: torch.Tensor):
         x, w = ctx.saved_tensors
-        grad_x = torch.bmm(grad, w.transpose(1, 2)) if ctx.needs_input_grad[0] else None
-        grad_w = None
-        if ctx.needs_input_grad[1]:
-            grad_w = x.transpose(1, 2) * grad if x.shape[1] == 1 else torch.bmm(x.transpose(1, 2), grad)
+        grad_x = per_run_matmul(grad, w.transpose(1, 2)) if ctx.needs_input_grad[0] else None
+        grad_w = per_run_outer_sum(x, grad) if ctx.needs_input_grad[1] else None
         return grad_x, grad_w
 
 
@@ -68,7 +67,7 @@ class LinearHead(nn.Module):
             raise ValueError(f"features of shape {tuple(features.shape)} do not match the head's [runs={r}, ..., "
                              f"features={f}]")
         if not torch.is_grad_enabled() or not self.weight.requires_grad:
-            return linear_values(features, self.weight)  # the same bmm as the fused engine's
+            return linear_values(features, self.weight)  # the fused engine's numbers
         flat = features.to(self.weight.dtype).reshape(r, -1, f)
         return _BatchedLinear.apply(flat, self.weight).reshape(*features.shape[:-1], a)
 

@@ -14,16 +14,19 @@ from __future__ import annotations
 
 import torch
 
+from srs_torchrl.agents.fixed_order import per_run_matmul, per_run_outer_sum
 from srs_torchrl.agents.sarsa_loss import td0_target
 
 __all__ = ["linear_values", "linear_actor_critic_gradients", "PrecomputedGradient"]
 
 
 def linear_values(features: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
-    """``out[r, ..., a] = sum_f features[r, ..., f] * weight[r, f, a]`` (a batched matmul per run).
+    """``out[r, ..., a] = sum_f features[r, ..., f] * weight[r, f, a]`` (a matmul per run).
 
-    ``LinearHead`` and the fused engine compute every linear output here, so the numbers agree
-    whatever the number of runs in the batch (``bmm`` is exact per batch element).
+    ``LinearHead`` and the fused engine compute every linear output here, with
+    :func:`~srs_torchrl.agents.fixed_order.per_run_matmul`: a run's outputs are the same bits at
+    any batch position and memory offset, so the engines agree however they arrange the runs.
+    (``torch.bmm`` is not: MKL rounds some rows differently by their address on AVX2 CPUs.)
 
     Examples:
         >>> linear_values(torch.ones(2, 3), torch.ones(2, 3, 4)).shape
@@ -31,18 +34,7 @@ def linear_values(features: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
     """
     r, f, a = weight.shape
     flat = features.to(weight.dtype).reshape(r, -1, f)
-    return torch.bmm(flat, weight).reshape(*features.shape[:-1], a)
-
-
-def _outer_sum(phi: torch.Tensor, coef: torch.Tensor) -> torch.Tensor:
-    """``sum_t phi[r, t, :, None] * coef[r, t, None, :]`` -> ``[R, F, A]``.
-
-    One step is an outer product per run: a ``bmm`` with an inner dim of 1 gives the same
-    numbers as the broadcast product (one rounding per element) about four times faster on a
-    CPU, where a broadcast over a last dim of 5 actions is slow."""
-    if phi.shape[1] == 1:
-        return torch.bmm(phi[:, 0, :, None], coef[:, 0, None, :])
-    return torch.bmm(phi.transpose(1, 2), coef)
+    return per_run_matmul(flat, weight).reshape(*features.shape[:-1], a)
 
 
 def linear_actor_critic_gradients(phi, phi_next, theta, w, action, next_action, reward, terminated, gamma: float,
@@ -90,7 +82,7 @@ def linear_actor_critic_gradients(phi, phi_next, theta, w, action, next_action, 
     dq = -(weight * td).unsqueeze(-1)
     if variant == "paper":
         dq = onehot * dq
-    return {"grad_actor": _outer_sum(phi.to(theta.dtype), dlogits), "grad_critic": _outer_sum(phi.to(w.dtype), dq),
+    return {"grad_actor": per_run_outer_sum(phi.to(theta.dtype), dlogits), "grad_critic": per_run_outer_sum(phi.to(w.dtype), dq),
             "td_error": td, "target": target, "weight": weight, "value": value, "signal": signal, "logits": logits}
 
 

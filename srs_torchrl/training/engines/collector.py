@@ -138,6 +138,10 @@ class CollectorEngine(OnPolicyEngine):
             # The last transitions end episodes (terminated or truncated): a' is not
             # needed or is drawn afresh, so they are learned from now, not dropped.
             if bool(self.pending["learn"].any()):
+                # A next batch would first draw the policy's action at every env's next state;
+                # that draw is taken (and dropped) here, so the fresh a' of a truncated last
+                # transition comes from the same place in the stream as in the fused engine.
+                self._fresh_actions(self.pending["next_observation"][:, -1])
                 self._update(self.pending, self.pending["action"])
             return True
         return False
