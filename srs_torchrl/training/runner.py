@@ -17,7 +17,8 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from srs_torchrl.training.builders import build_experiment
-from srs_torchrl.training.checkpoint import Checkpointer, Interrupted
+from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError
+from srs_torchrl.training.divergence import divergence_hint
 
 __all__ = ["run_job", "check_config", "job_directory", "make_engine", "RESUME_FREE_KEYS", "ENGINES", "KERNELS"]
 
@@ -330,6 +331,8 @@ def run_job(cfg: DictConfig) -> dict:
         engine = job.engine(cfg, x, logger)
         try:
             engine.run(checkpointer, resume_state)
+        except NonFiniteError as e:
+            raise NonFiniteError(f"{e}. {divergence_hint(cfg)}") from None
         except Interrupted:
             partial = {"partial": True, **job.write_partial(engine, x, cfg, out), "env_steps": engine.stats.env_steps,
                        "resume": f"python -m srs_torchrl.train <the same overrides> resume={out}"}

@@ -10,7 +10,7 @@ import torch
 from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError, catch_sigint
 from srs_torchrl.training.episode_log import EpisodeLog
 
-__all__ = ["OnPolicyEngine", "TrainStats", "check_finite"]
+__all__ = ["OnPolicyEngine", "TrainStats", "check_finite", "check_parameters_finite"]
 
 
 @dataclass
@@ -32,6 +32,18 @@ def check_finite(name: str, value: torch.Tensor, runs: torch.Tensor, step: int) 
         i = int(torch.nonzero(bad.reshape(bad.shape[0], -1).any(-1))[0])
         raise NonFiniteError(f"non-finite {name} ({value.reshape(value.shape[0], -1)[i][0].item()}) at step "
                              f"{step} of run {int(runs[i])}")
+
+
+def check_parameters_finite(module: torch.nn.Module, when: str) -> None:
+    """Raises :class:`NonFiniteError` naming the first parameter and run with a NaN or infinite weight.
+
+    The parameters of the batched learners have the run as their leading dim (``[R, ...]``)."""
+    for name, p in module.named_parameters():
+        value = p.detach()
+        if not bool(torch.isfinite(value).all()):
+            bad = ~torch.isfinite(value.reshape(value.shape[0], -1) if value.ndim else value.reshape(1, 1))
+            run = int(torch.nonzero(bad.any(-1))[0])
+            raise NonFiniteError(f"non-finite learner parameter {name} in run {run} ({when})")
 
 
 class OnPolicyEngine:
@@ -161,11 +173,15 @@ class OnPolicyEngine:
                             and time.perf_counter() - self._t_log >= self.MIN_LOG_S):
                         self._log_scalars()
                     if checkpointer is not None and (interrupted or checkpointer.due()):
+                        # Every parameter, as often as checkpoints (the steps check what they use).
+                        check_parameters_finite(self.x.loss, f"after {self.stats.env_steps} env steps")
                         checkpointer.save(self.state_dict())
                         if interrupted:
                             raise Interrupted(f"interrupted after {self.stats.env_steps} env steps; checkpoint in "
                                               f"{checkpointer.path}")
                 self.stats.iterations += 1
+                # A job never ends normally with NaN or infinite weights, whatever its engine.
+                check_parameters_finite(self.x.loss, "at the end of the job")
                 if self.logger is not None:
                     self._log_scalars()
             except NonFiniteError as e:  # say what is left: the last checkpoint, written before the bad value

@@ -176,6 +176,10 @@ class CollectorEngine(OnPolicyEngine):
         self.x.optimizer.zero_grad(set_to_none=True)
         sum(v for key, v in out.items() if key.startswith("loss_")).backward()
         self.x.optimizer.step()
+        # The step itself may overflow (a finite TD error times a large lr): watch the weights too.
+        for group in self.x.optimizer.param_groups:
+            for p in group["params"]:
+                check_finite("learner parameter after the update", p.detach(), runs, step0)
         self._observe_td(out["td_error"].reshape(shape)[learn])
 
     def _log_episodes(self, nxt, done, ep_idx, learn) -> None:

@@ -148,9 +148,11 @@ class FusedActorCriticEngine(FusedEngine):
             a_prime.unsqueeze(1), shaped.unsqueeze(1), terminated.unsqueeze(1), self.loss.gamma, self.loss.variant,
             self.loss.normalize_step)
         td = g["td_error"].squeeze(1)
-        if not bool((torch.isfinite(shaped) & torch.isfinite(td)).all()):
+        logits = g["logits"].squeeze(1)
+        if not bool((torch.isfinite(shaped) & torch.isfinite(td) & torch.isfinite(logits).all(-1)).all()):
             check_finite("reward", shaped, idx, self.stats.iterations)
             check_finite("td_error", td, idx, self.stats.iterations)
+            check_finite("actor logits", logits, idx, self.stats.iterations)  # the actor's weights are not finite
         # The SGD step on ActorCriticLoss: p - lr * grad (in place while every run is in the batch).
         if theta.shape[0] == self.n_envs:
             self.theta.data.add_(g["grad_actor"], alpha=-self.actor_lr)

@@ -182,10 +182,12 @@ class FusedSARSAEngine(FusedEngine):
         q_sa = table[idx, s, a]
         target = td0_target(shaped, self.x.loss.next_value(q_next, a_prime), terminated, self.gamma)
         td = target - q_sa
-        # One host read per step: did an episode end, is anything non-finite (checked before the update).
-        flags = torch.stack((done.any(), ~(torch.isfinite(shaped) & torch.isfinite(td)).all()))
-        return (s_next, a_next, node, count, phi_next, steps, ep_ret, ep_env_ret, shaped, td, q_sa.add(td, alpha=self.lr),
-                terminated, done, flags)
+        q_new = q_sa.add(td, alpha=self.lr)
+        # One host read per step: did an episode end, is anything non-finite (checked before the update
+        # is written: a finite TD error times a large lr may still overflow).
+        flags = torch.stack((done.any(), ~(torch.isfinite(shaped) & torch.isfinite(td) & torch.isfinite(q_new)).all()))
+        return (s_next, a_next, node, count, phi_next, steps, ep_ret, ep_env_ret, shaped, td, q_new, terminated, done,
+                flags)
 
     def _iterate(self) -> bool:
         if self.kernel_name == "numba":
@@ -204,6 +206,7 @@ class FusedSARSAEngine(FusedEngine):
         if nonfinite:
             check_finite("reward", shaped, idx, self.stats.iterations)
             check_finite("td_error", td, idx, self.stats.iterations)
+            check_finite("Q value after the update", q_new, idx, self.stats.iterations)
         table.index_put_((idx, self.s, self.a), q_new)  # = one SGD step on SARSALoss: Q(s, a) + lr * td
         if self.logger is not None:
             self._observe_td(td.abs())
@@ -242,7 +245,8 @@ class FusedSARSAEngine(FusedEngine):
             raise RuntimeError(f"run {int(self.idx[int(out[4])])} counted more subgoals than its series has: the "
                                "series' graph has a cycle (a bug: SubgoalSeries builds acyclic ones)")
         if status != sarsa_numba.STATUS_OK:
-            name = "reward" if status == sarsa_numba.STATUS_NONFINITE_REWARD else "td_error"
+            name = {sarsa_numba.STATUS_NONFINITE_REWARD: "reward", sarsa_numba.STATUS_NONFINITE_TD: "td_error",
+                    sarsa_numba.STATUS_NONFINITE_Q: "Q value after the update"}[status]
             raise NonFiniteError(f"non-finite {name} at step {self.stats.iterations + int(out[5]) + 1} of run "
                                  f"{int(self.idx[int(out[4])])}")
         if self.logger is not None:

@@ -46,7 +46,7 @@ __all__ = ["block_steps", "fourier_features", "softmax_sample", "ac_update", "ac
            "ERROR_NAMES", "POTENTIAL_KINDS"]
 
 #: Error codes the kernel reports (0: none): the NaN stop's value names.
-ERROR_NAMES = {1: "reward", 2: "td_error"}
+ERROR_NAMES = {1: "reward", 2: "td_error", 3: "actor logits"}  # 3: the actor's weights are not finite
 #: Potentials the kernel implements, by class name -> code.
 POTENTIAL_KINDS = {"CounterPotential": 0, "NaivePotential": 1, "NaiveTransitionPotential": 2}
 #: Run-steps per block (about): K = clamp(BLOCK_WORK // runs, MIN_K, MAX_K).
@@ -357,6 +357,14 @@ def _ac_block(K, budget, idx, theta, w, s, a, feat, node, count, phi, steps, ep_
             target = shaped + gamma * (0.0 if reached else v_next)
             if not math.isfinite(target - value):
                 out[3], out[4], out[5] = 2.0, e, target - value
+                break
+            bad_logit = 0
+            for b in range(n_a):
+                if not math.isfinite(lg_s[b]):
+                    bad_logit = 1
+                    out[5] = lg_s[b]
+            if bad_logit:
+                out[3], out[4] = 3.0, e
                 break
             td = ac_update(th, wv, ph, act, a_prime, lg_s, tmp, value, v_next, shaped, reached, gamma, actor_lr,
                            critic_lr, paper, normalize)

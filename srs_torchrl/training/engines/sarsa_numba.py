@@ -42,12 +42,13 @@ except ImportError:  # pragma: no cover
     njit = None
 
 __all__ = ["numba_available", "torch_add_fuses", "gumbel_argmax", "softmax_mean", "sarsa_block", "STATUS_OK", "STATUS_NONFINITE_REWARD",
-           "STATUS_NONFINITE_TD", "STATUS_COUNT_OVERFLOW"]
+           "STATUS_NONFINITE_TD", "STATUS_COUNT_OVERFLOW", "STATUS_NONFINITE_Q"]
 
 STATUS_OK = -1
 STATUS_NONFINITE_REWARD = 0
 STATUS_NONFINITE_TD = 1
 STATUS_COUNT_OVERFLOW = 2
+STATUS_NONFINITE_Q = 3  # the update overflowed: Q(s, a) + lr * td is not finite (not written)
 
 
 def numba_available() -> bool:
@@ -169,9 +170,13 @@ def _sarsa_block(n_steps, table, env_of, s, a, node, count, phi, steps, ep_ret, 
                 out[4], out[5] = i, k
                 return STATUS_NONFINITE_TD
             if fused_update:  # torch's add(td, alpha=lr): one rounding of q + lr * td (float64 holds lr * td exactly)
-                q[si, ai] = np.float32(np.float64(q_sa) + np.float64(lr32) * np.float64(td))
+                q_new = np.float32(np.float64(q_sa) + np.float64(lr32) * np.float64(td))
             else:
-                q[si, ai] = q_sa + lr32 * td
+                q_new = q_sa + lr32 * td
+            if not math.isfinite(q_new):
+                out[4], out[5] = i, k
+                return STATUS_NONFINITE_Q
+            q[si, ai] = q_new
             out[0] += abs(td)
             out[1] += 1.0
             k += 1
