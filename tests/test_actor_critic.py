@@ -158,7 +158,7 @@ def test_builder_makes_the_paper_learner(variant, out):
     x = build_experiment(cfg)
     actor_w, critic_w = [p for p in x.loss.parameters()]
     assert actor_w.shape == (2, 256, 5) and critic_w.shape == (2, 256, out)
-    assert [g["lr"] for g in x.optimizer.param_groups] == [0.5, 0.01]
+    assert [g["lr"] for g in x.optimizer.param_groups] == [0.5, 0.001]  # the critic at the default lr
     assert x.loss.gamma == 0.99 and x.loss.variant == variant
     td = x.policy(x.env.reset())
     assert td["action"].shape == (2,) and td["logits"].shape == (2, 5)

@@ -21,7 +21,7 @@ def test_default_hsrs_is_invariant(tmp_path):
     assert "VERDICT: INVARIANT" in r.stdout
     assert rep["invariant"] is True and rep["q_shifted_by_phi"] is True
     assert (rep["shaping"], rep["potential"], rep["terminal_potential"]) == ("hsrs", "counter", "zero")
-    assert rep["eta"] == 0.01 and rep["gamma"] == 0.99
+    assert rep["eta"] == 0.1 and rep["gamma"] == 0.99  # the default: the authors' code value
     assert sorted(s["label"] for s in rep["series"]) == [2, 3, 4, 6, 7, 9, 10, 11, 12, 13]
     for s in rep["series"]:
         assert s["policy_agrees"] and s["states_differ"] == 0 and s["reachable_states_differ"] == 0
@@ -37,7 +37,8 @@ def test_never_zeroed_terminal_potential_with_large_eta_breaks_invariance(tmp_pa
     # gives the same verdict (`python -m srs_torchrl.audit shaping.terminal_potential=authors shaping.eta=100`).
     sg = tmp_path / "two.csv"
     sg.write_text("series,order,state\n10,1,25\n10,2,62\n3,1,51\n3,2,88\n")
-    r, rep = audit(tmp_path, f"shaping.subgoals={sg}", "shaping.terminal_potential=authors", "shaping.eta=100")
+    r, rep = audit(tmp_path, f"shaping.subgoals={sg}", "shaping.terminal_potential=authors", "shaping.eta=100",
+                   "env.slip=0.3333333333333333")  # with slip (the text's): the changed states are reachable
     assert r.returncode == 0, r.stderr[-3000:]  # a report, not a failure
     assert "VERDICT: NOT INVARIANT" in r.stdout
     assert rep["invariant"] is False and rep["q_shifted_by_phi"] is False

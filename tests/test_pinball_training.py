@@ -44,8 +44,8 @@ def config(*overrides):
 
 
 def test_hsrs_job_writes_the_four_rooms_outputs_with_pinball_thresholds(tmp_path):
-    job = tmp_path / "job"
-    r = train(*TINY, "shaping=hsrs", f"hydra.run.dir={job}")
+    job = tmp_path / "job"  # the paper's text values: its -1 / -5 rewards are checked below
+    r = train(*TINY, "experiment=paper_text_pinball", "shaping=hsrs", f"hydra.run.dir={job}")
     assert r.returncode == 0, r.stderr[-3000:]
     rows = read_episodes(job)
     assert len(rows) == 10 * 1 * 2  # 10 participant series x 1 run x 2 episodes

@@ -92,7 +92,11 @@ def test_bad_values_fail_before_training(tmp_path, override, match):
 def test_non_finite_values_stop_loudly(tmp_path, engine):
     job = tmp_path / "job"
     r = train("runs=1", "episodes=50", "env.max_steps=200", "progress=false", "logger=none", "agent.lr=10",
-              "shaping.eta=1e30", "checkpoint_interval_s=0", *f"engine={engine}".split(), f"hydra.run.dir={job}")
+              "shaping.eta=1e20", "checkpoint_interval_s=0", *f"engine={engine}".split(), f"hydra.run.dir={job}")
     assert r.returncode == 2
-    assert "non-finite td_error" in r.stderr and "of run" in r.stderr and "at step" in r.stderr
+    # lr 10 x a TD error of ~1e30 overflows the update first (the Q check), or the TD error itself
+    assert ("non-finite td_error" in r.stderr or "non-finite Q value after the update" in r.stderr
+            or "non-finite learner parameter" in r.stderr), r.stderr[-2000:]
+    assert "of run" in r.stderr and "at step" in r.stderr
+    assert "the learner diverged: try a smaller step size (agent.lr=10" in r.stderr  # what to try
     assert (job / "ckpt" / "last.pt").exists()  # the last good checkpoint is kept

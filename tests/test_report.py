@@ -244,7 +244,10 @@ def test_the_authors_presets_declare_what_they_reproduce():
     from hydra import compose, initialize_config_dir
 
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
-        assert compose("config", overrides=["output_dir=/tmp/unused"]).reproduces is None
-        for preset in ("fourrooms_authors", "pinball_authors"):
+        # the defaults are the authors' code values, and say so; the text's presets say `paper`
+        assert compose("config", overrides=["output_dir=/tmp/unused"]).reproduces == "authors"
+        for preset, declared in (("fourrooms_authors", "authors"), ("pinball_authors", "authors"),
+                                 ("paper_text_fourrooms", "paper"), ("paper_text_pinball", "paper"),
+                                 ("paper_fourrooms", "paper"), ("eta_grid_pinball", "paper")):
             cfg = compose("config", overrides=[f"experiment={preset}", "output_dir=/tmp/unused"])
-            assert cfg.reproduces == "authors", preset
+            assert cfg.reproduces == declared, preset

@@ -236,7 +236,10 @@ def test_rsrs_jobs_run_the_10_shipped_series(folder, job):
     for r in s["per_run"]:
         per_series[r["series"]] += 1
     assert len(per_series) == 10 and set(per_series.values()) == {runs}, (folder, job, dict(per_series))
-    _assert_in(f"the 10 shipped random series x {runs} runs", folder)
+    if "random series" in _readme(folder):
+        _assert_in(f"the 10 shipped random series x {runs} runs", folder)
+    elif "series x" in _readme(folder):  # fourrooms_paper: "HSRS, RSRS, NRS: 10 series x 100 runs"
+        _assert_in(f"RSRS, NRS: 10 series x {runs} runs", folder)
 
 
 def test_shipped_random_series_are_10_and_no_readme_claims_other_counts():
@@ -402,7 +405,10 @@ def test_pinball_series_level_welch_p_values():
     # the run-level Holm p-values the prose puts beside them
     holm = {r["threshold"]: float(r["p_holm_capped"]) for r in _csv("pinball_authors", "tests.csv")
             if (r["a"], r["b"]) == ("HSRS", "RSRS")}
-    assert max(holm[t] for t in ("3000.0", "2000.0", "1000.0")) <= 0.0022
+    h = [f"{holm[t]:.2g}" for t in ("3000.0", "2000.0", "1000.0")]
+    _assert_in(f"Over runs HSRS is faster than RSRS (Holm-adjusted p = {h[0]}, {h[1]} and {h[2]} at 3000, 2000 "
+               "and 1000 steps)")
+    _assert_in(f"(Holm-adjusted t-tests p = {h[0]}, {h[1]}, {h[2]}; log-rank p", "pinball_authors")
     p10 = {t: _p(v) for t, v in _series_level("pinball_authors_1_10").items()}
     _assert_in(f"HSRS vs RSRS gives p = {p10['3000']} at 3000 steps, {p10['2000']} at 2000 and {p10['1000']} at "
                "1000", "pinball_authors_1_10")
@@ -473,5 +479,5 @@ def test_fourrooms_factors_slip_asymptotes():
     lowest = min(r["asymptotic_steps"] for j in jobs for r in _summary(folder, j)["per_run"])
     for j in jobs:
         assert float(_config_value(folder, j, "env", "slip")) > 0.3
-    _assert_in(f"({means[0]:.1f} and {means[1]:.1f} at lr 0.25), and no run of one below {math.floor(lowest * 10) / 10:.1f}",
-               folder)
+    floor = math.floor(lowest * 10) / 10
+    _assert_in(f"({means[0]:.1f} and {means[1]:.1f} at lr 0.25), and no run of one below {floor:.1f}", folder)

@@ -138,9 +138,9 @@ def test_a_non_finite_update_stops_before_it_is_applied(tmp_path):
     cfg = config(tmp_path, "runs=1", "episodes=5", "agent.lr=1e30", "shaping.eta=1e30")
     x = build_experiment(cfg)
     engine = FusedSARSAEngine(x, cfg.episodes, kernel="numba")
-    with pytest.raises(NonFiniteError, match=r"non-finite td_error at step \d+ of run \d"):
+    with pytest.raises(NonFiniteError, match=r"non-finite (td_error|Q value after the update) at step \d+ of run \d"):
         engine.run()
-    assert not bool(torch.isnan(x.loss.qtable.table).any())  # the NaN update was not written
+    assert bool(torch.isfinite(x.loss.qtable.table).all())  # the non-finite update was not written
     assert not math.isnan(engine.episode_log.data["shaped_return"].sum().item())
 
 
