@@ -66,11 +66,12 @@ def test_the_first_run_table_is_the_committed_reproduction_and_the_paper():
     """The README's numbers are those of the committed default job (docs/results/fourrooms_authors,
     the same config as `python -m srs_torchrl.train`, tests/test_config.py) and of the paper."""
     import csv
+    import gzip
     import json
 
     rows = first_run_table()
     job = README.parent / "docs" / "results" / "fourrooms_authors" / "jobs" / "1_fourrooms_hsrs_seed0"
-    summary = json.loads((job / "summary.json").read_text())
+    summary = json.loads(gzip.decompress((job / "summary.json.gz").read_bytes()))
     ours = [summary["time_to_threshold"][t]["mean"] for t in ("500", "300", "100", "50")]
     ours.append(summary["asymptotic_steps"]["mean"])
     assert rows["this run"] == pytest.approx(ours, abs=0.006)
