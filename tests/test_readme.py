@@ -99,3 +99,19 @@ def test_a_small_default_run_agrees_with_the_first_run_table(tmp_path):
         assert got["never_reached"] == 0
         se = got["sd"] / 100 ** 0.5
         assert abs(got["mean"] - rows[i]) < 4 * se, (thr, got, rows[i])
+
+
+def test_the_pinball_first_run_line_is_the_committed_reproduction():
+    """The README quotes the line `env=pinball shaping=hsrs` ends with; the committed HSRS job of
+    docs/results/pinball_authors is that job (same config and seed: tests/test_config.py)."""
+    import gzip
+    import json
+
+    text = " ".join(README.read_text().split())
+    job = README.parent / "docs" / "results" / "pinball_authors" / "jobs" / "1_pinball_hsrs_seed0"
+    summary = json.loads(gzip.decompress((job / "summary.json.gz").read_bytes()))
+    ttt = summary["time_to_threshold"]
+    line = ", ".join(f"{t}: {ttt[t]['mean']:.2f} ({ttt[t]['never_reached']} never)" for t in ("3000", "2000", "1000", "500"))
+    assert f"time to threshold {line}; asymptotic {summary['asymptotic_steps']['mean']:.2f} steps" in text
+    capped = " / ".join(f"{ttt[t]['mean_capped']:.1f}" for t in ("3000", "2000", "1000", "500"))
+    assert f"paper's convention: {capped} episodes" in text
