@@ -14,8 +14,10 @@ JOB = ["runs=1", "episodes=20", "env.max_steps=100", "progress=false", "logger=n
 #: resumes it in process.)
 ENGINE_JOBS = {"collector": ["runs=1", "episodes=12", "env.max_steps=100", "progress=false", "logger=none",
                              "engine=collector"],
+               # the text's values (lr 0.01, slip): episodes stay long, so the job outlasts the
+               # 0.5 s before its signal (the defaults learn the shortest path within 0.2 s)
                "fused": ["runs=1", "episodes=3000", "env.max_steps=1000", "progress=false", "logger=none",
-                         "engine=fused", "kernel=numba"]}
+                         "engine=fused", "kernel=numba", "experiment=paper_text_fourrooms"]}
 
 
 def start(job: Path, sig, engine_job=JOB):
