@@ -11,9 +11,9 @@ be set before MKL's first call, so a library cannot rely on it.
 Here a dot product is an elementwise product followed by a pairwise sum whose order is fixed by
 the shape alone: every step is an elementwise IEEE add, rounded once per element whatever the
 vector width, the memory offset or the batch, so the result is exact in the sense that matters
-(the same bits for the same inputs, at any position, on any x86 CPU). Measured on the pinball
+(the same bits for the same inputs at any position; no BLAS kernel choice is involved). Measured on the pinball
 shapes (``benchmarks/linear_values_exactness.py``, docs/benchmarks.md) it is the fastest of the
-exact options: a per-run loop is 10-20x slower than ``bmm``, a float64 ``bmm`` rounded to float32
+exact options: a per-run loop is about 10x slower than ``bmm``, a float64 ``bmm`` rounded to float32
 is only probably exact, and ``Tensor.sum``'s order is an implementation detail of ATen.
 """
 from __future__ import annotations
