@@ -29,6 +29,8 @@ class MetricsConfig:
     thresholds: List[float] = MISSING  # time to threshold: first episode with steps <= threshold
     smoothing: int = 1  # simple moving average window over episodes before thresholding
     asymptotic_window: int = 100  # asymptotic performance = mean steps of the last N episodes
+    # ours | authors: the headline scoring of summary.json (both are in it; srs_torchrl.metrics.conventions)
+    convention: str = "ours"
 
 
 @dataclass

@@ -52,6 +52,8 @@ def test_each_domain_default_equals_its_reproducing_preset(env, shaping):
     ran = OmegaConf.to_container(OmegaConf.load(job / "config.yaml"))
     for group in ("env", "agent"):
         for key, value in ran[group].items():
+            if (group, key) == ("env", "metrics"):  # jobs from before env.metrics.convention were scored ours
+                value = {"convention": "ours", **value}
             assert default[group][key] == value, (group, key)
     assert default["shaping"]["eta"] == ran["shaping"]["eta"] and default["reproduces"] == ran["reproduces"]
 

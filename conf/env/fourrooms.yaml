@@ -24,3 +24,5 @@ metrics:
   thresholds: [500, 300, 100, 50]  # the paper's time-to-threshold steps
   smoothing: 1          # no moving average in four-rooms
   asymptotic_window: 100  # last 100 episodes (the paper does not state its window)
+  convention: ours      # headline scoring: ours | authors (lengths - 1 as their runner records, asymptote =
+                        # last 10 episodes; same times to threshold); summary.json and the report carry both

@@ -25,3 +25,5 @@ metrics:
   thresholds: [3000, 2000, 1000, 500]  # the paper's time-to-threshold steps
   smoothing: 10         # after a 10-episode simple moving average
   asymptotic_window: 50 # last 50 episodes (201-250): the paper sees learning asymptotic by episode 200
+  convention: ours      # headline scoring: ours | authors (rolling(10, min_periods=5), time = episode - 5,
+                        # asymptote = episode 250: their analysis script); summary.json and the report carry both

@@ -6,9 +6,10 @@ from collections.abc import Sequence
 
 import torch
 
+from srs_torchrl.metrics.conventions import SCORING_RULES, ScoringRule, scoring_rule
 from srs_torchrl.metrics.performance import asymptotic_performance, time_to_threshold
 
-__all__ = ["describe", "summarize_runs"]
+__all__ = ["describe", "summarize_episodes", "summarize_runs"]
 
 
 def describe(values: torch.Tensor, cap: float | None = None) -> dict:
@@ -87,3 +88,54 @@ def summarize_runs(
         "asymptotic_steps": describe(asym),
         "per_run": per_run,
     }
+
+
+def _scored(rule: ScoringRule, steps, series, thresholds, reached_goal) -> dict:
+    """One convention's per-run times and asymptotes, and their aggregates."""
+    ttt = rule.time_to_threshold(steps, reached_goal, thresholds)
+    asym = rule.asymptotic(steps)
+    return {
+        "rule": rule.describe(steps.shape[1]),
+        "asymptotic_window": rule.window_label(steps.shape[1]),
+        "time_to_threshold": {f"{thr:g}": describe(ttt[:, j], cap=float(steps.shape[1]))
+                              for j, thr in enumerate(thresholds)},
+        "asymptotic_steps": describe(asym),
+        "per_run": [{"time_to_threshold": {f"{thr:g}": (None if math.isnan(ttt[r, j]) else int(ttt[r, j]))
+                                           for j, thr in enumerate(thresholds)},
+                     "asymptotic_steps": asym[r].item()} for r in range(steps.shape[0])],
+    }
+
+
+def summarize_episodes(steps: torch.Tensor, series: torch.Tensor, env: str, metrics, reached_goal=None) -> dict:
+    """A job's summary under its ``env.metrics.convention``, every other known convention beside it.
+
+    The top level is :func:`summarize_runs` under our rule (``metrics.smoothing``,
+    ``metrics.asymptotic_window``) or, with ``convention: authors``, the same keys computed under
+    the authors' rule (:mod:`srs_torchrl.metrics.conventions`); ``convention`` names which.
+    ``conventions`` holds each convention, the headline's included, as ``{rule, asymptotic_window,
+    time_to_threshold, asymptotic_steps, per_run}``, so that a report can show both from the
+    summary alone.
+
+    Example:
+        >>> s = summarize_episodes(torch.tensor([[600.0, 40.0]]), torch.tensor([0]), "fourrooms",
+        ...                        {"thresholds": [50], "smoothing": 1, "asymptotic_window": 1})
+        >>> s["convention"], s["asymptotic_steps"]["mean"], s["conventions"]["authors"]["asymptotic_steps"]["mean"]
+        ('ours', 40.0, 319.0)
+    """
+    thresholds = list(metrics["thresholds"])
+    headline = scoring_rule(env, metrics)
+    summary = summarize_runs(steps, series, thresholds, int(metrics["smoothing"]), int(metrics["asymptotic_window"]),
+                             reached_goal)
+    rules = {"ours": scoring_rule(env, metrics, "ours"), **SCORING_RULES.get(env, {})}
+    summary["conventions"] = {name: _scored(rule, steps, series, thresholds, reached_goal)
+                              for name, rule in rules.items()}
+    summary["convention"] = headline.name
+    if headline.name != "ours":  # the headline keys under the chosen rule
+        block = summary["conventions"][headline.name]
+        summary["time_to_threshold"] = block["time_to_threshold"]
+        summary["asymptotic_steps"] = block["asymptotic_steps"]
+        summary["asymptotic_window"] = block["asymptotic_window"]
+        summary["smoothing"] = headline.smoothing
+        for run, scored in zip(summary["per_run"], block["per_run"]):
+            run.update(scored)
+    return summary

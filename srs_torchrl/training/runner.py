@@ -117,6 +117,10 @@ def check_config(cfg: DictConfig) -> None:
     thresholds = list(cfg.env.metrics.thresholds)
     if not thresholds or any(not (float(t) > 0 and math.isfinite(float(t))) for t in thresholds):
         raise ValueError(f"env.metrics.thresholds={thresholds}: expected a non-empty list of positive numbers")
+    if "smoothing" in cfg.env.metrics:  # episode domains: the scoring convention must be one the domain knows
+        from srs_torchrl.metrics.conventions import scoring_rule
+
+        scoring_rule(cfg.env.name, cfg.env.metrics)
     for key in ("runs", "episodes", "threads", "steps_per_batch"):
         if OmegaConf.select(cfg, key) is not None and int(cfg[key]) < 1:
             raise ValueError(f"{key}={cfg[key]}: expected an integer >= 1")
@@ -218,12 +222,11 @@ class _EpisodeJob:
                                                      for j, t in enumerate(m.thresholds)}}
 
     def finish(self, engine, x, cfg, out, logger) -> dict:
-        from srs_torchrl.metrics import summarize_runs
+        from srs_torchrl.metrics import summarize_episodes
 
         engine.episode_log.write_csv(out / "episodes.csv")
         steps, reached, m = self._measures(engine, cfg)
-        summary = summarize_runs(steps, x.series_labels, list(m.thresholds), m.smoothing, m.asymptotic_window,
-                                 reached)
+        summary = summarize_episodes(steps, x.series_labels, cfg.env.name, m, reached)
         summary.update(engine=type(engine).__name__, env_steps=engine.stats.env_steps, **engine.stats.extra)
         if logger is not None:
             curve = steps.mean(0)
