@@ -159,7 +159,9 @@ class ShapingConfig:
     generate_seed: Optional[int] = None  # null = the job's seed
     learned_lr: float = 0.1  # potential=learned: step size of its SMDP TD update
     learned_init: float = 0.0  # potential=learned: initial value of every abstract state
-    variant: str = "paper"  # potential=naive: paper (Phi = eta on subgoal states) | authors (eta on the step a subgoal is achieved)
+    # potential=naive: paper (Phi = eta on subgoal states) | authors (eta on the step a subgoal is achieved)
+    # | entry_bonus (NOT potential based: eta on every entry into a subgoal state; collector engine)
+    variant: str = "paper"
 
 
 @dataclass

@@ -47,24 +47,27 @@ import numpy as np
 import yaml
 
 from srs_torchrl.metrics.statistics import kaplan_meier, logrank_tests, one_way_anova, pairwise_t_tests
+from srs_torchrl.report_sections import profile_figure, render_sections, write_section_tables
 
-__all__ = ["Job", "MEASURES", "Measure", "find_jobs", "build_report", "main", "PAPER_METHOD_NAMES"]
+__all__ = ["Job", "MEASURES", "Measure", "find_jobs", "build_report", "job_method", "main", "PAPER_METHOD_NAMES"]
 
 #: How the paper names our shaping choices, per domain (``none`` is the base learner).
 PAPER_METHOD_NAMES = {
-    "fourrooms": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "SARSA", "nrs": "NRS", "nrs_authors": "NRS (authors')"},
-    "pinball": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "AC", "nrs": "NRS", "nrs_authors": "NRS (authors')"},
+    "fourrooms": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "SARSA", "nrs": "NRS", "nrs_authors": "NRS (authors')",
+                  "nrs_entry_bonus": "NRS (entry bonus)"},
+    "pinball": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "AC", "nrs": "NRS", "nrs_authors": "NRS (authors')",
+                "nrs_entry_bonus": "NRS (entry bonus)"},
     # the paper's DDPG row is DDPG + HER (the authors' her_rs); a job with agent.her=none is its own condition
     "pickplace": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "DDPG", "nrs": "NRS", "hsrs_noher": "HSRS (no HER)",
                   "rsrs_noher": "RSRS (no HER)", "none_noher": "DDPG (no HER)", "nrs_noher": "NRS (no HER)"},
 }
-METHOD_ORDER = ["hsrs", "rsrs", "none", "nrs", "nrs_authors", "hsrs_noher", "rsrs_noher", "none_noher", "nrs_noher"]
+METHOD_ORDER = ["hsrs", "rsrs", "none", "nrs", "nrs_authors", "nrs_entry_bonus", "hsrs_noher", "rsrs_noher", "none_noher", "nrs_noher"]
 
 
 def paper_method(method: str) -> str:
-    """The paper's method a condition is compared with: NRS in the authors' form (``nrs_authors``,
-    ``shaping.variant=authors``) is compared with the paper's NRS row."""
-    return "nrs" if method == "nrs_authors" else method
+    """The paper's method a condition is compared with: NRS in another form (``nrs_authors``,
+    ``shaping.variant=authors``; ``nrs_entry_bonus``) is compared with the paper's NRS row."""
+    return "nrs" if method.startswith("nrs_") else method
 #: The eta of the paper's tables per domain: the paper's numbers are shown beside ours for jobs
 #: run with it (and for the base learner), or for jobs that declare a reproduction preset
 #: (``reproduces`` in their config), marked.
@@ -123,6 +126,13 @@ def _read_curves(path: Path, length: int, index: str, value: str) -> tuple[np.nd
     return curve, goal, series
 
 
+def job_method(shaping: dict) -> str:
+    """A job's condition: its shaping's name, with NRS's form where it is not the paper's
+    (``nrs_authors``, ``nrs_entry_bonus``)."""
+    variant = shaping.get("variant", "paper") or "paper"
+    return f"nrs_{variant}" if shaping["name"] == "nrs" and variant != "paper" else shaping["name"]
+
+
 def find_jobs(paths: list[str | Path]) -> list[Job]:
     """Every finished job directory under ``paths``."""
     jobs = []
@@ -148,7 +158,7 @@ def find_jobs(paths: list[str | Path]) -> list[Job]:
             if np.isnan(curve).any():
                 raise ValueError(f"{d}: {name} is incomplete (a run lacks some {MEASURES[measure].unit}s)")
             sh = cfg["shaping"]
-            method = "nrs_authors" if sh["name"] == "nrs" and sh.get("variant", "paper") == "authors" else sh["name"]
+            method = job_method(sh)
             if measure == "success" and (cfg.get("agent") or {}).get("her") == "none":
                 method += "_noher"  # DDPG without hindsight replay (jobs from before agent.her: unchanged)
             jobs.append(Job(d, cfg["env"]["name"], method, float(sh.get("eta", 0.0)), cfg, curve, goal, series,
@@ -220,8 +230,28 @@ def _conditions(jobs: list[Job]) -> dict[tuple[str, str], list[Job]]:
     return dict(sorted(out.items(), key=key))
 
 
-def build_report(jobs: list[Job]) -> dict:
-    """All tables and tests, as plain Python structures (see ``write_report``)."""
+def _headline_convention(env: str, groups: dict, convention: str | None) -> str | None:
+    """The scoring convention of a domain's tables: ``convention`` (the CLI's), else the jobs' own
+    ``env.metrics.convention`` (``ours`` for jobs from before the key), which must agree."""
+    if convention is not None:
+        return convention
+    declared = {(j.cfg["env"]["metrics"].get("convention") or "ours") for js in groups.values() for j in js}
+    if len(declared) > 1:
+        raise ValueError(f"{env}: the jobs were scored under different conventions {sorted(declared)}: "
+                         "give --convention to score them alike")
+    return declared.pop()
+
+
+def build_report(jobs: list[Job], convention: str | None = None) -> dict:
+    """All tables and tests, as plain Python structures (see ``write_report``).
+
+    ``convention`` (``ours`` | ``authors``, episode domains) scores every job by that rule
+    (:mod:`srs_torchrl.metrics.conventions`); by default, by the jobs' ``env.metrics.convention``.
+    Every other convention the domain knows is scored beside it (``dom["conventions"]``).
+    """
+    from srs_torchrl.metrics.conventions import SCORING_RULES, scoring_rule
+    from srs_torchrl.report_sections import add_sections
+
     paper = _paper_numbers()
     report = {"domains": {}}
     conds = _conditions(jobs)
@@ -232,15 +262,29 @@ def build_report(jobs: list[Job]) -> dict:
         thresholds, window = list(m["thresholds"]), int(m["smoothing"])
         asym_window = int(m["asymptotic_window"])
         measure = MEASURES[first.measure]
-        dom = {"thresholds": thresholds, "smoothing": window, "measure": first.measure, "methods": {}, "tests": []}
+        rule = None
+        if first.measure == "steps":
+            rule = scoring_rule(env, m, _headline_convention(env, groups, convention))
+            window = rule.smoothing
+        elif convention not in (None, "ours"):
+            raise ValueError(f"--convention {convention}: {env} is scored by epochs, under our rule only")
+        dom = {"thresholds": thresholds, "smoothing": window, "measure": first.measure, "methods": {}, "tests": [],
+               "convention": rule.name if rule else "ours",
+               "rule": rule.describe(int(first.cfg["episodes"])) if rule else None}
         ttt_by, asym_by = {}, {}
         for label, js in groups.items():
             curve = np.concatenate([j.curve for j in js])
             goal = np.concatenate([j.reached_goal for j in js])
             horizon = curve.shape[1]
             w = min(asym_window, horizon)
-            ttt = time_to_threshold(curve, goal, thresholds, window, first.measure)
-            asym = curve[:, -w:].mean(1)
+            if rule is None:
+                ttt = time_to_threshold(curve, goal, thresholds, window, first.measure)
+                asym = curve[:, -w:].mean(1)
+            else:
+                import torch
+
+                ttt = rule.time_to_threshold(torch.from_numpy(curve), torch.from_numpy(goal), thresholds).numpy()
+                asym = rule.asymptotic(torch.from_numpy(curve)).numpy()
             ttt_by[label], asym_by[label] = ttt, asym
             method = js[0].method
             paper_name = PAPER_METHOD_NAMES.get(env, {}).get(paper_method(method))
@@ -256,7 +300,8 @@ def build_report(jobs: list[Job]) -> dict:
             dom["methods"][label] = {
                 "method": method, "eta": js[0].eta, "jobs": [str(j.path) for j in js], "runs": curve.shape[0],
                 "horizon": horizon, "unit": measure.unit, "reproduces": reproduces, "paper_eta": paper_eta,
-                "asymptotic_window": f"{measure.unit}s {horizon - w + 1}-{horizon}",
+                "asymptotic_window": f"{measure.unit}s {horizon - w + 1}-{horizon}" if rule is None
+                else rule.window_label(horizon),
                 "curve_mean": curve.mean(0), "curve_sem": curve.std(0, ddof=1) / math.sqrt(curve.shape[0])
                 if curve.shape[0] > 1 else np.zeros(horizon),
                 "ttt": {
@@ -269,7 +314,8 @@ def build_report(jobs: list[Job]) -> dict:
                 },
                 "asymptotic": {"mean_sd": _mean_sd(asym),
                                "paper": paper.get((env, measure.asym_metric, "", paper_name))},
-                "ttt_raw": ttt,
+                "ttt_raw": ttt, "asym_raw": asym, "curve_raw": curve, "goal_raw": goal,
+                "series_raw": np.concatenate([j.series for j in js]),
             }
         for i, thr in enumerate(thresholds):
             g = {label: ttt_by[label][:, i] for label in groups}
@@ -286,6 +332,10 @@ def build_report(jobs: list[Job]) -> dict:
                 "t_tests_reached": pairwise_t_tests(g, correction="holm"),
             })
         dom["asymptotic_tests"] = {"anova": one_way_anova(asym_by), "t_tests": pairwise_t_tests(asym_by, "holm")}
+        others = {} if rule is None else {
+            name: r for name, r in {"ours": scoring_rule(env, m, "ours"), **SCORING_RULES.get(env, {})}.items()
+            if name != rule.name}
+        add_sections(dom, env, groups, others)
         report["domains"][env] = dom
     return report
 
@@ -378,6 +428,8 @@ def render_markdown(report: dict) -> str:
             what = f"{unit}s until the steps per episode fall to the threshold{sm}"
         else:
             what = f"{unit}s until the {measure.name} reaches the threshold"
+        if dom.get("rule"):
+            lines += [f"Scoring: the {dom['convention']} convention ({dom['rule']}).", ""]
         lines += [f"### Time to threshold ({what}), mean (S.D.); ours [never reached] | paper", "",
                   f"Sample: all runs, a run that never reached the threshold counted as the budget ({budget}), "
                   "the paper's convention; [n]: how many runs never reached it.", ""]
@@ -423,11 +475,13 @@ def render_markdown(report: dict) -> str:
         f_stat = "-" if an["F"] is None else f"{an['F']:.3g}"
         lines += ["", f"Asymptotic performance (all runs): ANOVA F = {f_stat}, p = {_p(an['p'])}."]
         lines += _untested_block(_untested("asymptotic", an, at["t_tests"]), "Not tested")
+        lines += render_sections(dom)
         lines.append("")
     return "\n".join(lines)
 
 
 def write_tables(report: dict, out: Path) -> None:
+    write_section_tables(report, out)
     with (out / "time_to_threshold.csv").open("w", newline="") as f:
         w = csv.writer(f)
         # mean/sd: the runs that reached the threshold; mean_capped/sd_capped: never-reaching runs
@@ -524,6 +578,10 @@ def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
             written.append(_save_panels(plt, fig, axes, f"{unit}s to threshold\n(never reached = budget)",
                                         out / f"eta_grid_{env}.png"))
 
+        profile = profile_figure(plt, env, dom, out)
+        if profile is not None:
+            written.append(profile)
+
     fr = [j for j in jobs if j.env == "fourrooms" and (j.path / "subgoals.csv").is_file()]
     if fr:
         from srs_torchrl.envs import FOURROOMS_LAYOUT, parse_layout
@@ -560,7 +618,7 @@ def write_figures(report: dict, jobs: list[Job], out: Path) -> list[Path]:
 def _jsonable(report: dict) -> dict:
     def conv(x):
         if isinstance(x, dict):
-            return {k: conv(v) for k, v in x.items() if k not in ("ttt_raw",)}
+            return {k: conv(v) for k, v in x.items() if not k.endswith("_raw")}
         if isinstance(x, (list, tuple)):
             return [conv(v) for v in x]
         if isinstance(x, np.ndarray):
@@ -577,15 +635,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("dirs", nargs="+", help="job or multirun directories")
     p.add_argument("--out", help="where to write the report (default: <first dir>/report)")
     p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--convention", choices=["ours", "authors"],
+                   help="score every job by this rule (default: each job's env.metrics.convention); the other "
+                        "convention is reported beside it")
     args = p.parse_args(argv)
     try:
         jobs = find_jobs(args.dirs)
+        report = build_report(jobs, args.convention)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else Path(args.dirs[0]) / "report"
     out.mkdir(parents=True, exist_ok=True)
-    report = build_report(jobs)
     md = render_markdown(report)
     (out / "report.md").write_text(md)
     (out / "report.json").write_text(json.dumps(_jsonable(report), indent=1))

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from srs_torchrl.report import PAPER_METHOD_NAMES
+from srs_torchrl.report import PAPER_METHOD_NAMES, job_method
 
 RESULTS = Path(__file__).resolve().parent.parent / "docs" / "results"
 FOLDERS = sorted(p.parent for p in RESULTS.glob("*/time_to_threshold.csv"))
@@ -30,7 +30,7 @@ def _jobs(folder: Path):
     for summary in sorted(p for p in (folder / "jobs").glob("*/summary.json*") if p.suffix in (".json", ".gz")):
         cfg = yaml.safe_load((summary.parent / "config.yaml").read_text())
         sh = cfg["shaping"]
-        method = "nrs_authors" if sh["name"] == "nrs" and sh.get("variant", "paper") == "authors" else sh["name"]
+        method = job_method(sh)
         text = gzip.decompress(summary.read_bytes()).decode() if summary.suffix == ".gz" else summary.read_text()
         yield cfg, method, float(sh.get("eta", 0.0)), json.loads(text)
 

@@ -9,3 +9,4 @@ subgoals: human
 eta: ${env.nrs_eta}
 terminal_potential: zero
 variant: paper             # paper: Phi(s) = eta on subgoal states | authors: eta on the step a subgoal is achieved (their shaper's NaiveSRS)
+                           # | entry_bonus: NOT potential based, eta on every entry into a subgoal state (a hypothesis test)

@@ -85,10 +85,12 @@ class ScoringRule:
     def describe(self, episodes: int) -> str:
         """One line for the report: the rule in words."""
         a, b = self._window(episodes)
+        partial = self.min_periods not in (None, self.smoothing)
         parts = [f"{self.smoothing}-episode moving average" + (
-            f" (from {self.min_periods} episodes)" if self.min_periods not in (None, self.smoothing) else "")
+            f" (from {self.min_periods} episodes)" if partial else " (full windows only)")
             if self.smoothing > 1 else "no smoothing",
-            f"first crossing {'<' if self.strict else '<='} threshold from episode {self.first_episode}",
+            f"first crossing {'<' if self.strict else '<='} threshold"
+            + (f" from episode {self.first_episode}" if self.first_episode > 1 else ""),
             f"time = episode - {self.time_origin}" if self.time_origin else "time = episode",
             f"asymptote = mean of episodes {a}-{b}" if a != b else f"asymptote = episode {a}"]
         if self.step_offset:

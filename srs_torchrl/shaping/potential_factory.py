@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from srs_torchrl.shaping.learned_potential import LearnedPotential
 from srs_torchrl.shaping.potentials import (
-    NAIVE_VARIANTS, CounterPotential, NaivePotential, NaiveTransitionPotential, Potential,
+    NAIVE_VARIANTS, CounterPotential, NaiveEntryBonus, NaivePotential, NaiveTransitionPotential, Potential,
 )
 
 __all__ = ["make_potential"]
@@ -14,7 +14,7 @@ def make_potential(kind: str, eta: float, num_subgoals: int | None = None, group
     """Builds a potential from its config name: ``counter``, ``naive`` or ``learned``.
 
     ``variant`` (``naive`` only, one of :data:`NAIVE_VARIANTS`): ``authors`` builds
-    :class:`NaiveTransitionPotential`.
+    :class:`NaiveTransitionPotential`, ``entry_bonus`` the non-potential :class:`NaiveEntryBonus`.
 
     ``learned`` (:class:`~srs_torchrl.shaping.learned_potential.LearnedPotential`) needs
     ``num_subgoals`` (its table has ``num_subgoals + 1`` abstract states), ``groups`` (one
@@ -23,7 +23,7 @@ def make_potential(kind: str, eta: float, num_subgoals: int | None = None, group
     if variant not in NAIVE_VARIANTS:
         raise ValueError(f"shaping.variant={variant!r}: expected one of {NAIVE_VARIANTS}")
     if kind == "naive":
-        return NaivePotential(eta) if variant == "paper" else NaiveTransitionPotential(eta)
+        return {"paper": NaivePotential, "authors": NaiveTransitionPotential, "entry_bonus": NaiveEntryBonus}[variant](eta)
     if variant != "paper" and kind != "none":
         raise ValueError(f"shaping.variant={variant!r} applies to the naive potential (NRS) only, not {kind!r}")
     if kind == "counter":

@@ -8,11 +8,14 @@ import math
 import torch
 from torch import nn
 
-__all__ = ["Potential", "CounterPotential", "NaivePotential", "NaiveTransitionPotential", "NAIVE_VARIANTS"]
+__all__ = ["Potential", "CounterPotential", "NaivePotential", "NaiveTransitionPotential", "NaiveEntryBonus",
+           "NAIVE_VARIANTS"]
 
 #: ``paper``: NRS as the paper defines it, Phi(s) = eta on subgoal states. ``authors``: the
 #: authors' ``shaper`` library (``NaiveSRS``), Phi = eta on the step a new subgoal is achieved.
-NAIVE_VARIANTS = ("paper", "authors")
+#: ``entry_bonus``: NOT potential based, a bonus of eta on every entry into a subgoal state
+#: (the hypothesis tested for the paper's NRS numbers, docs/results/fourrooms_nrs_entry_bonus).
+NAIVE_VARIANTS = ("paper", "authors", "entry_bonus")
 
 
 class Potential(nn.Module):
@@ -28,6 +31,13 @@ class Potential(nn.Module):
     #: False for a potential that changes while the agent learns (the learned one): shaping
     #: stored in a replay buffer must then be recomputed from the stored abstract states.
     stationary = True
+    #: False for a bonus that is not ``gamma * Phi(h') - Phi(h)`` (:meth:`bonus` gives it): no
+    #: policy-invariance guarantee, and the fused engines refuse it (they apply the potential form).
+    potential_based = True
+
+    def bonus(self, phi: torch.Tensor, phi_next: torch.Tensor) -> torch.Tensor:
+        """The shaping term of a step, for a potential that is not potential based."""
+        raise NotImplementedError(f"{type(self).__name__} is potential based: the term is gamma * Phi' - Phi")
 
     def __init__(self, eta: float):
         super().__init__()
@@ -108,3 +118,25 @@ class NaiveTransitionPotential(Potential):
 
     def bounds(self, reward_range, gamma):
         return 0.0, self.eta
+
+
+class NaiveEntryBonus(NaivePotential):
+    """A NON-potential bonus: ``eta`` on every step that enters a subgoal state from a state that
+    is none, nothing taken back when the agent leaves it.
+
+    Not a shaping the paper proposes: the hypothesis for the paper's NRS numbers (a learner that
+    loops through a subgoal state earns ``eta`` on every entry, and a loop of two steps can be
+    worth more than the goal). Its "potential" is :class:`NaivePotential`'s ``eta * [on subgoal]``,
+    kept as the transform's state, and the term is ``max(Phi(s') - Phi(s), 0)``, without gamma.
+    ``shaping=nrs shaping.variant=entry_bonus``; the collector engine only.
+
+    Examples:
+        >>> b = NaiveEntryBonus(0.5)
+        >>> b.bonus(torch.tensor([0.0, 0.5, 0.5, 0.0]), torch.tensor([0.5, 0.0, 0.5, 0.0]))  # in, out, stay, none
+        tensor([0.5000, 0.0000, 0.0000, 0.0000])
+    """
+
+    potential_based = False
+
+    def bonus(self, phi, phi_next):
+        return (phi_next - phi).clamp(min=0.0)

@@ -323,8 +323,11 @@ class SubgoalShaping(Transform):
         phi_next = self.potential(new_count, new_node, on_subgoal, new_count != count.reshape(shape)).reshape(shape)
         terminated = next_tensordict.get(self.terminated_key).reshape(shape)
         reward = next_tensordict.get(self.reward_key)
-        shaping = shaping_term(phi.reshape(shape), phi_next, terminated, self.gamma,
-                               self.terminal_potential).reshape(reward.shape)
+        if self.potential.potential_based:
+            shaping = shaping_term(phi.reshape(shape), phi_next, terminated, self.gamma,
+                                   self.terminal_potential).reshape(reward.shape)
+        else:  # a bonus that is not a potential difference (NaiveEntryBonus): no invariance
+            shaping = self.potential.bonus(phi.reshape(shape), phi_next).reshape(reward.shape)
         if not self.potential.stationary:  # a learned potential trains on the env reward of every step
             done = next_tensordict.get(self.done_key, default=terminated).reshape(shape)
             self.potential.observe(reward.reshape(shape), node.reshape(shape), new_node, terminated, done, self.gamma)

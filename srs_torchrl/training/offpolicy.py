@@ -116,6 +116,9 @@ def recompute_shaping(batch: TensorDictBase, shaping: SubgoalShaping) -> None:
     """Replaces ``("next", "reward")`` by ``r_env + gamma * Phi(z') - Phi(z)`` under the current
     potential, from the stored abstract states (``[R, B]`` batches, run-major)."""
     pot = shaping.potential
+    if not pot.potential_based:
+        raise ValueError(f"{type(pot).__name__} is not potential based: replayed shaping is recomputed as "
+                         "gamma * Phi' - Phi, which would not be its bonus")
     nxt = batch.get("next")
     phi = pot(batch.get("subgoal_count"), batch.get("subgoal_node"), None, None)
     phi_next = pot(nxt.get("subgoal_count"), nxt.get("subgoal_node"), None, None)

@@ -111,7 +111,11 @@ class FusedEngine(OnPolicyEngine):
         node, new_count, on_subgoal = advance_subgoals(hits, node, count, successors, self.requires)
         phi_next = sh.potential(new_count, node, on_subgoal, new_count != count).to(torch.float32)
         count = new_count
-        shaped = reward + shaping_term(phi, phi_next, terminated, sh.gamma, sh.terminal_potential).to(reward.dtype)
+        if sh.potential.potential_based:
+            term = shaping_term(phi, phi_next, terminated, sh.gamma, sh.terminal_potential)
+        else:  # a non-potential bonus (NaiveEntryBonus), as SubgoalShaping._step applies it
+            term = sh.potential.bonus(phi, phi_next)
+        shaped = reward + term.to(reward.dtype)
         return node, count, phi_next, shaped
 
     def end_episodes(self, done, terminated, steps, ep_ret, ep_env_ret, node, count, phi_next) -> bool:

@@ -21,7 +21,8 @@ from srs_torchrl.agents.qtable import gumbel_max
 from srs_torchrl.envs.pinball import PinballEnv, executed_action, pinball_reward
 from srs_torchrl.training.checkpoint import NonFiniteError
 from srs_torchrl.training.engines.base import check_finite
-from srs_torchrl.training.engines.fused import FusedEngine
+from srs_torchrl.shaping.transform import SubgoalShaping
+from srs_torchrl.training.engines.fused import FusedEngine, env_transform
 from srs_torchrl.training.engines.fused_sarsa import common_unsupported
 
 __all__ = ["FusedActorCriticEngine", "ac_fused_unsupported"]
@@ -39,6 +40,9 @@ def ac_fused_unsupported(experiment) -> str | None:
         return "a learner other than the linear actor-critic"
     if len(experiment.optimizer.param_groups) != 2:
         return "an optimizer without the actor's and the critic's parameter groups"
+    shaping = env_transform(experiment.env, SubgoalShaping)
+    if shaping is not None and not shaping.potential.potential_based:
+        return "a bonus that is not potential based (its numba kernel applies gamma * Phi' - Phi)"
     return common_unsupported(experiment)
 
 

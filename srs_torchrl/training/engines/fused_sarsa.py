@@ -97,8 +97,14 @@ class FusedSARSAEngine(FusedEngine):
     def choose_kernel(experiment, kernel: str, compile: bool) -> str:
         """``numba`` or ``torch``: what ``kernel`` (``auto``, ``numba``, ``torch``) resolves to for this job."""
         on_cpu = experiment.loss.qtable.table.device.type == "cpu"
-        if kernel == "torch" or (kernel == "auto" and (compile or not on_cpu or not sarsa_numba.numba_available())):
+        shaping = env_transform(experiment.env, SubgoalShaping)
+        bonus = shaping is not None and not shaping.potential.potential_based  # FusedEngine.shape has it
+        if kernel == "torch" or (kernel == "auto" and (compile or not on_cpu or bonus
+                                                       or not sarsa_numba.numba_available())):
             return "torch"
+        if bonus:
+            raise ValueError("kernel=numba tabulates potential-based shaping only: a bonus that is not potential "
+                             "based (shaping.variant=entry_bonus) runs on kernel=torch (or auto)")
         if kernel not in ("auto", "numba"):
             raise ValueError(f"kernel={kernel!r}: expected auto, numba or torch")
         if compile:
