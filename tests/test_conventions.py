@@ -119,3 +119,26 @@ def test_a_job_with_an_unknown_convention_stops_before_training():
     check_config(make(["env=pinball", "env.metrics.convention=authors"]))
     with pytest.raises(ValueError, match="env.metrics.convention='paper'"):
         check_config(make(["env=pinball", "env.metrics.convention=paper"]))
+
+
+def test_rescore_adds_the_conventions_to_an_old_summary_and_refuses_a_changed_one(tmp_path):
+    import json
+
+    from tests.entrypoints import run_ok
+
+    from srs_torchrl.metrics.rescore import main as rescore
+
+    job = tmp_path / "job"
+    run_ok("srs_torchrl.train", "env=pinball", "runs=1", "episodes=3", "env.max_steps=200", "progress=false",
+           "logger=none", f"hydra.run.dir={job}")
+    fresh = json.loads((job / "summary.json").read_text())
+    old = {k: v for k, v in fresh.items() if k not in ("conventions", "convention")}  # as jobs before the key
+    (job / "summary.json").write_text(json.dumps(old))
+    assert rescore([str(job)]) == 0
+    again = json.loads((job / "summary.json").read_text())
+    assert again["conventions"] == fresh["conventions"] and again["wall_s"] == fresh["wall_s"]
+    assert again["rescored"] == "srs_torchrl.metrics.rescore"
+    old["per_run"][0]["asymptotic_steps"] += 1.0  # a summary that does not match its episodes
+    (job / "summary.json").write_text(json.dumps(old))
+    assert rescore([str(job)]) == 2
+    assert json.loads((job / "summary.json").read_text()) == old  # nothing written

@@ -115,7 +115,7 @@ def test_pinball_engines_agree_step_by_step(tmp_path, map_name, shaping):
     assert bool(fused.engine.episode_log.data["terminated"].any())
 
 
-FOURROOMS = ["none", "hsrs", "rsrs", "nrs", "nrs shaping.variant=authors"]
+FOURROOMS = ["none", "hsrs", "rsrs", "nrs", "nrs shaping.variant=authors", "nrs shaping.variant=entry_bonus"]
 
 
 @pytest.mark.parametrize("method", FOURROOMS)

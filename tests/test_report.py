@@ -251,3 +251,33 @@ def test_the_authors_presets_declare_what_they_reproduce():
                                  ("paper_fourrooms", "paper"), ("eta_grid_pinball", "paper")):
             cfg = compose("config", overrides=[f"experiment={preset}", "output_dir=/tmp/unused"])
             assert cfg.reproduces == declared, preset
+
+
+def test_the_report_scores_both_conventions_and_the_series_level_tests(tmp_path):
+    """Four-rooms under the authors' analysis: the same times (their `recorded < thr` on moves - 1),
+    the asymptote = mean of the last 10 recorded lengths (moves - 1)."""
+    root = tmp_path / "jobs"
+    fake_job(root, "0_fourrooms_none", "fourrooms", "none", 0.0, [2, 4, None], episodes=12)
+    fake_job(root, "1_fourrooms_hsrs", "fourrooms", "hsrs", 0.01, [1, 2, 3], episodes=12)
+    md, t = report_of(root, tmp_path)
+    conv = list(csv.DictReader((tmp_path / "report" / "conventions.csv").open()))
+    ttt = {c["method"]: c for c in t["time_to_threshold"]}
+    for c in conv:
+        if c["threshold"] == "50":  # the same episodes cross under both rules
+            assert float(c["mean_capped"]) == pytest.approx(float(ttt[c["method"]]["mean_capped"]))
+    hsrs = next(c for c in conv if c["method"] == "HSRS" and c["threshold"] == "asymptotic")
+    # runs reach 40 steps at episodes 1, 2, 3 (else 100): the last 10 of 12 episodes, minus 1
+    last10 = [np.mean([40] * 10) - 1, np.mean([40] * 10) - 1, np.mean([40] * 10) - 1]
+    assert float(hsrs["mean_capped"]) == pytest.approx(np.mean(last10))
+    assert "### Scored under the authors' convention" in md and "lengths -1" in md
+    assert "### Series-level tests (runs nested in subgoal series)" in md and "| 50 | HSRS vs SARSA | 1 / 1 | - (-) |" in md  # one series each: no Welch test
+    assert "### Robust aggregates: interquartile mean" in md
+    assert "No job directory holds a `subgoals.csv`: not checked." in md
+    # the CLI's --convention scores the tables by the authors' rule, ours beside them
+    from srs_torchrl.report import main
+
+    assert main([str(root), "--out", str(tmp_path / "authors"), "--no-figures", "--convention", "authors"]) == 0
+    md2 = (tmp_path / "authors" / "report.md").read_text()
+    assert "Scoring: the authors convention" in md2 and "### Scored under our convention" in md2
+    asym = list(csv.DictReader((tmp_path / "authors" / "asymptotic.csv").open()))
+    assert float(next(a for a in asym if a["method"] == "HSRS")["mean"]) == pytest.approx(39.0)

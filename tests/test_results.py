@@ -86,3 +86,32 @@ def test_each_result_names_its_preset_and_commit(folder):
     assert "|" in text and (folder / "README.md").is_file()
     readme = (folder / "README.md").read_text()
     assert "experiment=" in readme and all(c[:7] in readme for c in commits)
+
+
+CONVENTION_FOLDERS = sorted(p.parent for p in RESULTS.glob("*/conventions.csv"))
+
+
+@pytest.mark.parametrize("folder", CONVENTION_FOLDERS, ids=[f.name for f in CONVENTION_FOLDERS])
+def test_every_other_convention_cell_is_recomputed_from_the_job_summaries(folder):
+    """``conventions.csv`` (the report's other scoring rule, from ``episodes.csv``) against each
+    summary's ``conventions`` block (the trainer's, or ``srs_torchrl.metrics.rescore``'s)."""
+    pooled = {}
+    for cfg, method, eta, s in _jobs(folder):
+        assert "conventions" in s, f"{folder}: a summary without its conventions (run srs_torchrl.metrics.rescore)"
+        label = PAPER_METHOD_NAMES[cfg["env"]["name"]][method]
+        for name, block in s["conventions"].items():
+            p = pooled.setdefault((cfg["env"]["name"], label, name), {"runs": [], "budget": int(cfg["episodes"])})
+            p["runs"] += block["per_run"]
+    rows = list(csv.DictReader((folder / "conventions.csv").open()))
+    assert rows
+    for r in rows:
+        p = pooled[(r["domain"], r["method"].split(" eta=")[0], r["convention"])]
+        if r["threshold"] == "asymptotic":
+            values = [run["asymptotic_steps"] for run in p["runs"]]
+        else:
+            values = [p["budget"] if run["time_to_threshold"][r["threshold"]] is None
+                      else run["time_to_threshold"][r["threshold"]] for run in p["runs"]]
+            assert int(r["never_reached"]) == sum(run["time_to_threshold"][r["threshold"]] is None for run in p["runs"])
+        mean, sd = _mean_sd(values)
+        assert float(r["mean_capped"]) == pytest.approx(mean, rel=1e-9), r
+        assert float(r["sd_capped"]) == pytest.approx(sd, rel=1e-9), r
