@@ -23,6 +23,10 @@ solves it by value iteration with and without the shaping term (same ``agent.gam
 The time limit (``env.max_steps``) is a truncation and is not modelled: the MDP is the
 infinite-horizon discounted one that the learners bootstrap towards.
 
+First, for any env (pinball too), the subgoals that cannot be achieved as placed are listed (a
+centre inside an obstacle or a wall, a circle the ball cannot enter: ``SUBGOALS:`` and
+``unachievable_subgoals`` in ``audit.json``; ``srs_torchrl.shaping.feasibility``).
+
 The report is printed as a table, followed by a verdict line, and written to ``audit.json`` in the
 Hydra run dir (default ``outputs/audit/<date>/<time>_<env>_<shaping>``). The exit status is 0
 whatever the verdict; a config the audit cannot check (a non-tabular env such as pinball, a
@@ -52,7 +56,7 @@ from srs_torchrl.shaping.invariance import ProductMDP, product_mdp, value_iterat
 from srs_torchrl.train import CONF_DIR
 from srs_torchrl.training.builders import build_base_env, build_series
 
-__all__ = ["AuditRefused", "audit", "audit_series", "main"]
+__all__ = ["AuditRefused", "audit", "audit_series", "main", "subgoal_flags"]
 
 log = logging.getLogger("srs_torchrl.audit")
 
@@ -232,14 +236,42 @@ def format_table(report: dict) -> str:
     return "\n".join(lines)
 
 
+def subgoal_flags(cfg: DictConfig) -> list[str]:
+    """The subgoals of the config's series that cannot be achieved as placed (any env): a centre in
+    an obstacle or a wall, or out of the ball's reach (``srs_torchrl.shaping.feasibility``)."""
+    from srs_torchrl.shaping.feasibility import fourrooms_flags, pinball_flags
+
+    if cfg.shaping.name == "none" or cfg.env.name not in ("fourrooms", "pinball"):
+        return []
+    env = build_base_env(cfg.env, 1, "cpu", cfg.seed)
+    series, extra = build_series(cfg, env)
+    by: dict[int, list] = {}
+    for n in range(series.num_series):
+        by.setdefault(int(series.labels[n]), [series.centres[n, k].tolist() for k in range(int(series.lengths[n]))])
+    if cfg.env.name == "pinball":
+        radius = cfg.env.achiever.radius
+        if radius is None:
+            radius = float(extra["radius"].reshape(-1)[0]) if "radius" in extra else 0.04
+        flags = pinball_flags(env.map, by, float(radius))
+    else:
+        flags = fourrooms_flags(env, {label: [int(c[0]) for c in cs] for label, cs in by.items()})
+    return [f.text() for f in flags]
+
+
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def main(cfg: DictConfig) -> None:
     torch.set_num_threads(max(int(cfg.threads), 1))
+    flags = subgoal_flags(cfg)
+    if flags:
+        print(f"SUBGOALS: {len(flags)} cannot be achieved as placed: " + "; ".join(flags))
+    elif cfg.shaping.name != "none":
+        print("SUBGOALS: every subgoal lies in free space and can be reached")
     try:
         report = audit(cfg)
     except AuditRefused as e:
         print(f"audit refused: {e}", file=sys.stderr)
         sys.exit(2)
+    report["unachievable_subgoals"] = flags
     out = Path(cfg.output_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "audit.json").write_text(json.dumps(report, indent=1))

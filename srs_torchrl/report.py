@@ -429,7 +429,9 @@ def render_markdown(report: dict) -> str:
         else:
             what = f"{unit}s until the {measure.name} reaches the threshold"
         if dom.get("rule"):
-            lines += [f"Scoring: the {dom['convention']} convention ({dom['rule']}).", ""]
+            who = {"ours": "our convention", "authors": "the authors' convention"}.get(dom["convention"],
+                                                                                     dom["convention"])
+            lines += [f"Scoring: {who} ({dom['rule']}).", ""]
         lines += [f"### Time to threshold ({what}), mean (S.D.); ours [never reached] | paper", "",
                   f"Sample: all runs, a run that never reached the threshold counted as the budget ({budget}), "
                   "the paper's convention; [n]: how many runs never reached it.", ""]

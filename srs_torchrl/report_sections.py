@@ -278,8 +278,11 @@ def profile_figure(plt, env: str, dom: dict, out: Path) -> Path | None:
             lo, hi = profile_band(v, m["series_raw"], taus, reps=300)
             ax.step(taus, performance_profile(v, taus), where="post", label=lab)
             ax.fill_between(taus, lo, hi, step="post", alpha=0.2)
+        lo_x, hi_x = ax.get_xlim()
+        wide = lo_x > 0 and hi_x / lo_x > 20  # a log axis only where the values span decades
         ax.set(title="asymptote (steps)" if key == "asymptotic" else f"time to <= {key}",
-               xlabel="steps" if key == "asymptotic" else "episodes (never = budget)", xscale="log")
+               xlabel="steps" if key == "asymptotic" else "episodes (never = budget)",
+               xscale="log" if wide else "linear")
     np.atleast_1d(axes)[0].set_ylabel("fraction of runs <= tau")
     np.atleast_1d(axes)[-1].legend(fontsize=7)
     fig.tight_layout()

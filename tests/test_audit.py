@@ -86,3 +86,18 @@ def test_the_audit_covers_a_partial_order_with_several_roots(tmp_path, monkeypat
     assert row["abstract_states"] == 5  # {}, {0}, {1}, {0, 1}, {0, 1, 2}
     assert row["v_start_shaped"] == pytest.approx(row["v_start"] - 10.0, abs=1e-8)  # the start cell counts
     assert "0-51-88 partial [[0, 2], [1, 2]]" in audit_mod.format_table(rep)
+
+
+def test_the_audit_lists_unachievable_subgoals_for_any_env(tmp_path):
+    """The shipped pinball random series hold three centres inside obstacles (series 2, 6, 8): the
+    audit names them before refusing the (tabular-only) invariance check; four-rooms' are all fine."""
+    r, rep = audit(tmp_path / "pinball", "env=pinball", "shaping=rsrs")
+    assert r.returncode == 2 and "SUBGOALS: 3 cannot be achieved as placed" in r.stdout
+    for where in ("series 2 subgoal 1", "series 6 subgoal 1", "series 8 subgoal 2"):
+        assert where in r.stdout
+    assert "series 2 subgoal 1 at (0.8596, 0.3436): centre inside an obstacle" in r.stdout
+    r, rep = audit(tmp_path / "pinball_h", "env=pinball", "shaping=hsrs")
+    assert "SUBGOALS: every subgoal lies in free space and can be reached" in r.stdout
+    r, rep = audit(tmp_path / "fr", "shaping=rsrs")
+    assert r.returncode == 0 and rep["unachievable_subgoals"] == []
+    assert "SUBGOALS: every subgoal lies in free space" in r.stdout

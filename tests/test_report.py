@@ -278,6 +278,6 @@ def test_the_report_scores_both_conventions_and_the_series_level_tests(tmp_path)
 
     assert main([str(root), "--out", str(tmp_path / "authors"), "--no-figures", "--convention", "authors"]) == 0
     md2 = (tmp_path / "authors" / "report.md").read_text()
-    assert "Scoring: the authors convention" in md2 and "### Scored under our convention" in md2
+    assert "Scoring: the authors' convention" in md2 and "### Scored under our convention" in md2
     asym = list(csv.DictReader((tmp_path / "authors" / "asymptotic.csv").open()))
     assert float(next(a for a in asym if a["method"] == "HSRS")["mean"]) == pytest.approx(39.0)

@@ -72,8 +72,11 @@ def _mixed_p(x: np.ndarray, ux: np.ndarray, y: np.ndarray, uy: np.ndarray) -> tu
             fit = sm.MixedLM(endog, exog, groups=groups).fit(reml=True)
         except (np.linalg.LinAlgError, ValueError) as e:  # e.g. a sample with no spread within or between units
             return None, None, f"not fitted ({e})"
-    note = "; ".join(sorted({str(w.message).split("\n")[0] for w in caught
-                             if issubclass(w.category, (ConvergenceWarning, RuntimeWarning, UserWarning))})) or None
+    text = " ".join(str(w.message).lower() for w in caught
+                    if issubclass(w.category, (ConvergenceWarning, RuntimeWarning, UserWarning)))
+    kinds = [what for key, what in (("converge", "did not converge"), ("singular", "singular series covariance"),
+                                     ("boundary", "series variance at the boundary (about 0)")) if key in text]
+    note = ", ".join(kinds) or None
     if not np.isfinite(fit.pvalues[1]):
         return float(fit.params[1]), None, note or "no finite p"
     return float(fit.params[1]), float(fit.pvalues[1]), note

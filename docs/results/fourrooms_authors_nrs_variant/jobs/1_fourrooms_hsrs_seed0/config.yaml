@@ -23,6 +23,7 @@ env:
     - 50.0
     smoothing: 1
     asymptotic_window: 100
+    convention: ours
 agent:
   name: sarsa
   lr: 0.25
@@ -53,9 +54,10 @@ device: cpu
 threads: 1
 steps_per_batch: 1
 engine: auto
+kernel: auto
 compile: false
-progress: true
+progress: false
 checkpoint_interval_s: 120.0
 resume: null
 reproduces: authors
-output_dir: /work/runs/paper_fourrooms_authors/1_fourrooms_hsrs_seed0
+output_dir: /work/jobs/r22/fa/1_fourrooms_hsrs_seed0
