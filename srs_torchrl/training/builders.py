@@ -14,6 +14,7 @@ from srs_torchrl.agents import (
     ActorCriticLoss, FourierBasis, LinearHead, QTable, SARSALoss, boltzmann_actor, linear_critic, softmax_actor,
 )
 from srs_torchrl.envs import FOURROOMS_LAYOUT, STANDARD_MAPS, FourRoomsEnv, PinballEnv, PinballMap
+from srs_torchrl.envs.pinball_subgoals import subgoals_free
 from srs_torchrl.shaping import SubgoalSeries, SubgoalShaping, make_achiever, make_potential
 from srs_torchrl.shaping.sources import (
     STATE_COLUMNS, paper_subgoal_file, random_points_series, random_series, read_subgoal_csv, reachable_states,
@@ -83,7 +84,7 @@ def check_pinball_subgoals(series: SubgoalSeries, pmap: PinballMap, source: str,
     inside, circles of radius 0.04, ball radius 0.02) practically never, so series 6 and 8 shape
     at most up to that subgoal.
     """
-    free = pmap.is_free(series.centres.double()) | ~series.valid
+    free = subgoals_free(pmap, series.centres.double()) | ~series.valid  # the centres (radius 0)
     if bool(free.all()):
         return
     bad = [(int(series.labels[n]), k + 1, series.centres[n, k].tolist()) for n, k in (~free).nonzero().tolist()]
