@@ -248,8 +248,9 @@ def write_section_tables(report: dict, out: Path) -> None:
         w.writerow(["domain", "threshold", "a", "b", *cols])
         for env, dom in doms.items():
             for block in dom["series_tests"]:
+                thr = block["threshold"] if isinstance(block["threshold"], str) else f"{block['threshold']:g}"
                 for r in block["rows"]:
-                    w.writerow([env, block["threshold"], r["a"], r["b"], *[r.get(k) for k in cols]])
+                    w.writerow([env, thr, r["a"], r["b"], *[r.get(k) for k in cols]])
     with (out / "robust.csv").open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["domain", "method", "threshold", "iqm", "ci_runs_low", "ci_runs_high", "ci_series_low",

@@ -481,3 +481,77 @@ def test_fourrooms_factors_slip_asymptotes():
         assert float(_config_value(folder, j, "env", "slip")) > 0.3
     floor = math.floor(lowest * 10) / 10
     _assert_in(f"({means[0]:.1f} and {means[1]:.1f} at lr 0.25), and no run of one below {floor:.1f}", folder)
+
+
+# -- 9. the second pass: the authors' scoring, series-level tests, the NRS entry bonus ---------------
+def _conv(folder: str, method: str, threshold: str, convention: str = "authors") -> dict:
+    rows = [r for r in _csv(folder, "conventions.csv")
+            if (r["method"], r["threshold"], r["convention"]) == (method, threshold, convention)]
+    assert len(rows) == 1, (folder, method, threshold)
+    return rows[0]
+
+
+def _series_test(folder: str, threshold: str, a: str, b: str) -> dict:
+    rows = [r for r in _csv(folder, "series_tests.csv") if (r["threshold"], r["a"], r["b"]) == (threshold, a, b)]
+    assert len(rows) == 1, (folder, threshold, a, b)
+    return rows[0]
+
+
+def _g2(p: str) -> str:
+    """A p-value as the READMEs write it: two significant digits, scientific below 1e-4."""
+    x = float(p)
+    return f"{x:.1e}" if x < 1e-4 else f"{x:.2g}"
+
+
+def test_fourrooms_authors_asymptote_under_the_authors_convention():
+    folder = "fourrooms_authors"
+    for thr in ("500", "300", "100", "50"):
+        for m in ("HSRS", "RSRS", "SARSA", "NRS"):
+            c = _conv(folder, m, thr)
+            assert float(c["mean_capped"]) == pytest.approx(float(c["headline_mean"]))  # the same times
+    cells = []
+    for m in ("HSRS", "RSRS", "SARSA"):
+        c = _conv(folder, m, "asymptotic")
+        pm, psd = _paper()[("fourrooms", "", m)]
+        cells.append(f"{float(c['mean_capped']):.2f} ({float(c['sd_capped']):.2f})")
+        if m != "SARSA":
+            assert abs(float(c["mean_capped"]) - float(pm)) <= float(psd)  # "now within one paper S.D."
+    _assert_in(f"HSRS {cells[0]} against the paper's 19.1 (0.4), RSRS {cells[1]} against 19.1 (0.41), "
+               f"SARSA {cells[2]} against 24.9 (13.5)", folder)
+    h, r = (float(_conv(folder, m, "asymptotic")["mean_capped"]) for m in ("HSRS", "RSRS"))
+    _assert_in(f"HSRS's is {h:.2f} and RSRS's {r:.2f}, both within one paper S.D.")
+
+
+def test_fourrooms_authors_series_level_claims():
+    folder = "fourrooms_authors"
+    t50, t100 = _series_test(folder, "50", "HSRS", "SARSA"), _series_test(folder, "100", "HSRS", "SARSA")
+    assert t50["survives"] == "True" and t100["survives"] == "False"
+    _assert_in(f"at 50 steps it survives (Welch on series means, Holm p = {_g2(t50['p_welch_holm'])}; mixed "
+               f"model, Holm p = {_g2(t50['p_mixed_holm'])}); at 100 steps the Welch test holds (Holm p = "
+               f"{_g2(t100['p_welch_holm'])}) and the mixed model does not (Holm p = {_g2(t100['p_mixed_holm'])})",
+               folder)
+    assert all(_series_test(folder, t, "HSRS", "RSRS")["survives"] == "True" for t in ("500", "300", "100", "50"))
+    rs = _series_test(folder, "50", "RSRS", "SARSA")
+    assert rs["survives"] == "False"
+    _assert_in(f"RSRS faster than SARSA at 50 steps (run level p = {_g2(rs['p_run_holm'])}) does not survive "
+               f"(Welch Holm p = {_g2(rs['p_welch_holm'])})", folder)
+
+
+def test_the_nrs_entry_bonus_numbers():
+    folder = "fourrooms_nrs_entry_bonus"
+    label = "NRS (entry bonus)"
+    r50, r100, r500 = (_ttt(folder, label, t) for t in ("50", "100", "500"))
+    a = _asym(folder, label)
+    _assert_in(f"{r50['never_reached']} of 100 runs never reach 50 steps "
+               f"({float(r50['mean_capped']):.2f} ({float(r50['sd_capped']):.2f}) episodes, capped at 1000) and "
+               f"{r100['never_reached']} never reach 100; the asymptote is {float(a['mean']):.2f} "
+               f"({float(a['sd']):.2f}) steps", folder)
+    _assert_in(f"(500 steps: {float(r500['mean']):.2f} episodes over the {100 - int(r500['never_reached'])} runs", folder)
+    nrs, nrs_a = _ttt(folder, "NRS", "50"), _asym(folder, "NRS")
+    _assert_in(f"NRS {float(nrs['mean_capped']):.2f} ({float(nrs['sd_capped']):.2f}) episodes to 50 steps, "
+               f"asymptote {float(nrs_a['mean']):.2f} ({float(nrs_a['sd']):.2f})", folder)
+    _assert_in(f"{r50['never_reached']} of 100 runs never reach 50 steps and the asymptote is {float(a['mean']):.2f} "
+               "steps")
+    s = _summary(folder, "nrs_entry_bonus")
+    assert _config_value(folder, "nrs_entry_bonus", "shaping", "variant") == "entry_bonus"
+    _assert_in(f"{round(s['wall_s'])} s for the entry-bonus job ({s['env_steps']:.2e} env steps", folder)
