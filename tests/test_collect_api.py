@@ -14,13 +14,14 @@ from srs_torchrl.collect import SubmissionStore, create_app, make_task  # noqa: 
 from srs_torchrl.collect.pages import _data_block  # noqa: E402
 
 HALLWAYS = [{"row": 6, "col": 2}, {"row": 10, "col": 6}]  # free cells of the paper's map (states 51, 88)
+BASE = "http://127.0.0.1:8000"  # the app answers its own host only (tests/test_collect_hosts.py)
 
 
 def make_client(tmp_path, domain="fourrooms", **task_kwargs):
     max_body = task_kwargs.pop("max_body", 4096)
     store = SubmissionStore(tmp_path / "db.sqlite")
     app = create_app(make_task(domain, **task_kwargs), store, max_body_bytes=max_body)
-    return TestClient(app), store
+    return TestClient(app, base_url=BASE), store
 
 
 @pytest.fixture
@@ -54,7 +55,8 @@ def test_pages_from_consent_to_confirmation(fourrooms):
     assert r.status_code == 201, r.text
     assert [g["state"] for g in r.json()["subgoals"]] == [51, 88]
     done = client.get(f"/done/{pid}")
-    assert "Your 2 subgoals were saved" in done.text and "cell (row 10, col 6)" in done.text
+    assert "Your 2 subgoals were saved" in done.text and "row 11 of 13, column 7 of 13 (a doorway)" in done.text
+    assert '<svg id="saved-map"' in done.text and 'data-order="2" data-where="10,6"' in done.text
     # Once submitted, the task link leads to the confirmation, not to a second try.
     again = client.get(f"/task/{pid}", follow_redirects=False)
     assert again.status_code == 303 and again.headers["location"] == f"/done/{pid}"
@@ -91,14 +93,17 @@ BAD_FOURROOMS = [
     ([{"row": 6, "col": 2}, {"row": 6, "col": 1}], 422, "subgoal 2: cell (row 6, col 1) is a wall"),
     ([{"row": 13, "col": 2}], 422, "is outside the map (13 rows x 13 columns"),
     ([{"row": -1, "col": 2}], 422, "cell (row -1, col 2) is outside the map"),
-    ([{"row": 1, "col": 1}] * 4, 422, "too many subgoals: 4 given, at most 3 are allowed"),
+    ([{"row": 2, "col": 2}] * 4, 422, "too many subgoals: 4 given, at most 3 are allowed"),
     ([], 422, "empty submission: place at least one subgoal"),
-    ([{"row": True, "col": 2}], 422, "'row' must be a whole number, got True"),
-    ([{"row": 1.5, "col": 2}], 422, "'row' must be a whole number, got 1.5"),
+    ([{"row": True, "col": 2}], 422, "'row' must be a whole number, got true"),
+    ([{"row": 1.5, "col": 2}], 422, "'row' must be a whole number, got the number 1.5"),
+    ([{"row": 1, "col": 1}], 422, "subgoal 1: cell (row 1, col 1) is the start (S): a subgoal is a place on the way"),
+    ([{"row": 11, "col": 11}], 422, "subgoal 1: cell (row 11, col 11) is the goal (G)"),
+    ([{"row": 6, "col": 2}, {"row": 6, "col": 2}], 422, "subgoal 2: cell (row 6, col 2) is subgoal 1 already"),
     ([{"row": 1}], 422, "must have exactly the fields ['row', 'col']"),
     ([{"row": 1, "col": 1, "name": "Ann"}], 422, "must have exactly the fields"),
-    ([[1, 1]], 422, "subgoal 1 must be an object"),
-    ("6,2", 422, "'subgoals' must be a list"),
+    ([[1, 1]], 422, 'subgoal 1 must be an object ({"row": 6, "col": 2}), got a list'),
+    ("6,2", 422, "'subgoals' must be a list of subgoals, got text ('6,2')"),
 ]
 
 
@@ -130,13 +135,14 @@ def test_double_submit_is_refused_and_the_first_is_kept(fourrooms):
     (b"{not json", "application/json", 400, "not valid JSON"),
     (b"", "application/json", 400, "the request body is empty"),
     (b'{"participant": "x", "subgoals": [{"row": NaN, "col": 1}]}', "application/json", 400, "NaN is not valid JSON"),
-    (b"[1, 2]", "application/json", 422, "expected a JSON object, got a JSON list"),
-    (b'"text"', "application/json", 422, "expected a JSON object, got a JSON str"),
-    (b"\xff\xfe\x00", "application/json", 400, "not valid JSON"),
+    (b"[1, 2]", "application/json", 422, 'expected a JSON object ({"participant": ..., ...}), got a list'),
+    (b'"text"', "application/json", 422, "expected a JSON object ({\"participant\": ..., ...}), got text ('text')"),
+    (b"\xff\xfe\x00", "application/json", 400, "the request body is not UTF-8 text: byte 0xff at position 0"),
     (b"[" * 5000 + b"]" * 5000, "application/json", 413, "request body too large"),
     (b"participant=x", "application/x-www-form-urlencoded", 415, "expected a JSON body"),
     (b'{"subgoals": []}', "application/json", 422, "missing field 'participant'"),
-    (b'{"participant": 7, "subgoals": []}', "application/json", 422, "missing field 'participant'"),
+    (b'{"participant": 7, "subgoals": []}', "application/json", 422,
+     "'participant' must be the participant id (text) from the start page, got the number 7"),
 ], ids=["broken", "empty", "nan", "list", "string", "bytes", "oversized", "form", "no-participant", "number-id"])
 def test_malformed_bodies_are_refused(fourrooms, body, ctype, status, message):
     client, store, _ = fourrooms
@@ -180,8 +186,8 @@ def test_oversized_body_is_refused_before_it_is_read(fourrooms):
 
 def test_a_participant_of_another_map_cannot_submit_here(tmp_path):
     store = SubmissionStore(tmp_path / "db.sqlite")
-    simple = TestClient(create_app(make_task("pinball", "simple"), store))
-    hard = TestClient(create_app(make_task("pinball", "hard"), store))
+    simple = TestClient(create_app(make_task("pinball", "simple"), store), base_url=BASE)
+    hard = TestClient(create_app(make_task("pinball", "hard"), store), base_url=BASE)
     pid = simple.post("/api/participants").json()["participant"]
     r = hard.post("/api/submissions", json={"participant": pid, "subgoals": [{"x": 0.5, "y": 0.5}]})
     assert r.status_code == 409 and "started another task (pinball, map simple)" in r.json()["detail"]
@@ -210,7 +216,7 @@ def test_min_subgoals(tmp_path):
     ({"x": 0.005, "y": 0.5}, "is inside an obstacle or a wall"),  # the left wall
     ({"x": 1.2, "y": 0.5}, "is outside the map: x and y must lie in [0, 1]"),
     ({"x": -0.1, "y": 0.5}, "is outside the map"),
-    ({"x": "0.5", "y": 0.5}, "'x' must be a number, got '0.5'"),
+    ({"x": "0.5", "y": 0.5}, "'x' must be a number, got text ('0.5')"),
     ('{"x": 1e400, "y": 0.5}', "'x' must be a finite number, got inf"),  # valid JSON that overflows a float
 ])
 def test_bad_pinball_points_are_refused(tmp_path, point, message):
@@ -229,11 +235,11 @@ def test_pinball_submission_stores_circles_of_the_target_radius(tmp_path):
     assert '"target_radius": 0.04' in page and '"polygons": [[[' in page
     pid = client.post("/api/participants").json()["participant"]
     r = client.post("/api/submissions", json={"participant": pid, "subgoals": [{"x": 0.344, "y": 0.75},
-                                                                                {"x": 0.75, "y": 0.305}]})
+                                                                                {"x": 0.66, "y": 0.305}]})
     assert r.status_code == 201, r.text
     assert store.submission(pid)["subgoals"] == [{"x": 0.344, "y": 0.75, "radius": 0.04},
-                                                 {"x": 0.75, "y": 0.305, "radius": 0.04}]
-    assert "point (0.750, 0.305)" in client.get(f"/done/{pid}").text
+                                                 {"x": 0.66, "y": 0.305, "radius": 0.04}]
+    assert "point 66% from the left, 31% from the bottom" in client.get(f"/done/{pid}").text
 
 
 # -- pick-and-place: free text, escaped when shown ------------------------------------------------

@@ -43,7 +43,7 @@ def test_export_writes_the_training_schema(fourrooms_db, tmp_path, capsys):
 def test_export_pinball_and_pickplace(tmp_path):
     store = SubmissionStore(tmp_path / "db.sqlite")
     pinball = make_task("pinball", "hard")
-    submit(store, pinball, [{"x": 0.055, "y": 0.95}])  # the hard map's start: free
+    submit(store, pinball, [{"x": 0.1, "y": 0.9}])  # near the hard map's start: the whole circle free
     pick = make_task("pickplace")
     submit(store, pick, None, answer='Reach it, then "grasp",\nthen lift.')
     with pytest.raises(ValueError, match="several maps; choose one: --domain pinball --map hard .*--domain pickplace"):

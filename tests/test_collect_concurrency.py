@@ -18,7 +18,8 @@ N = 20
 
 def free_cells(task, n):
     data = task.page_data()
-    return [(r, c) for r in range(data["rows"]) for c in range(data["cols"]) if data["free"][r][c]][:n]
+    cells = [(r, c) for r in range(data["rows"]) for c in range(data["cols"]) if data["free"][r][c]]
+    return [rc for rc in cells if rc not in (tuple(data["start"]), tuple(data["goal"]))][:n]  # not subgoals
 
 
 def at_once(n, fn):
@@ -71,7 +72,7 @@ def test_twenty_simultaneous_double_submits_store_exactly_one(tmp_path):
 
         def submit(i):  # the same participant, twenty different series, at once
             return httpx.post(url + "api/submissions", timeout=60,
-                              json={"participant": pid, "subgoals": [{"x": 0.3, "y": 0.70 + 0.005 * i}]})
+                              json={"participant": pid, "subgoals": [{"x": 0.25 + 0.002 * i, "y": 0.75}]})
 
         codes = sorted(r.status_code for r in at_once(N, submit))
     assert codes == [201] + [409] * (N - 1)

@@ -16,11 +16,17 @@ target's radius) or, for pick-and-place, the paper's question, and a confirmatio
 The pieces, one file each:
 
 - :mod:`~srs_torchrl.collect.tasks`: what is asked per domain and which answers are valid;
+- :mod:`~srs_torchrl.collect.maps`: a custom ``--map`` file, checked;
+- :mod:`~srs_torchrl.collect.jsonbody`: a request body read strictly as a JSON object;
+- :mod:`~srs_torchrl.collect.hosts`: which ``Host`` and ``Origin`` the server answers;
 - :mod:`~srs_torchrl.collect.store`: the SQLite database (versioned schema, one transaction per write);
 - :mod:`~srs_torchrl.collect.app`: the FastAPI app (pages and JSON API);
 - :mod:`~srs_torchrl.collect.pages` and :mod:`~srs_torchrl.collect.assets`: the HTML, script and style;
+- :mod:`~srs_torchrl.collect.mapsvg`: the map with the numbered subgoals, on the confirmation page;
+- :mod:`~srs_torchrl.collect.scene`: the pick-and-place picture (a MuJoCo render) and its command;
 - :mod:`~srs_torchrl.collect.server`: uvicorn, in the foreground or in a thread;
 - :mod:`~srs_torchrl.collect.export` and :mod:`~srs_torchrl.collect.summary`: the CSV and the pictures;
+- :mod:`~srs_torchrl.collect.safe_text`: a participant's text made harmless for a terminal or a spreadsheet;
 - :mod:`~srs_torchrl.collect.screenshots`: a headless browser that takes part (the docs' pictures, the e2e test).
 
 The web dependencies (fastapi, uvicorn) are the ``collect`` extra: ``pip install -e ".[collect]"``.
@@ -32,7 +38,7 @@ Examples:
     >>> from srs_torchrl.collect import SubmissionStore, create_app, export_csv, make_task
     >>> tmp = Path(tempfile.mkdtemp())
     >>> store = SubmissionStore(tmp / "study.sqlite")
-    >>> client = TestClient(create_app(make_task("fourrooms"), store))
+    >>> client = TestClient(create_app(make_task("fourrooms"), store), base_url="http://127.0.0.1:8000")
     >>> pid = client.post("/api/participants").json()["participant"]
     >>> client.post("/api/submissions", json={"participant": pid,
     ...     "subgoals": [{"row": 6, "col": 2}, {"row": 10, "col": 6}]}).status_code

@@ -26,7 +26,11 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("serve", help="start the web app (the default command)")
     s.add_argument("--host", default="127.0.0.1",
-                   help="address to listen on (default 127.0.0.1: this machine only; 0.0.0.0 opens it to the network)")
+                   help="address to listen on (default 127.0.0.1: this machine only; 0.0.0.0 opens it to the network, "
+                        "with a warning)")
+    s.add_argument("--allow-host", action="append", default=[], metavar="NAME",
+                   help="a host name the server also answers to (repeatable): a reverse proxy's public name, or this "
+                        "machine's DNS name; requests naming any other host are refused with 403")
     s.add_argument("--port", type=int, default=8000, help="port (default 8000; 0 picks a free one)")
     s.add_argument("--db", default="subgoals.sqlite", help="the SQLite file (created if missing)")
     s.add_argument("--domain", choices=DOMAINS, default="fourrooms", help="what participants are asked about")
@@ -79,10 +83,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             instructions = Path(a.instructions).read_text() if a.instructions else None
             task = make_task(a.domain, a.map, max_subgoals=a.max_subgoals, min_subgoals=a.min_subgoals,
                              radius=a.radius, instructions=instructions)
+            from srs_torchrl.collect.hosts import served_hosts
+            from srs_torchrl.collect.server import public_warning
+
             store = SubmissionStore(a.db)
+            warning = public_warning(a.host)
+            if warning:
+                print(warning, file=sys.stderr, flush=True)
             print(f"Collecting {task.domain} subgoals (map {task.name}) into {store.path}")
-            serve(create_app(task, store, max_body_bytes=a.max_body_bytes), a.host, a.port,
-                  announce=lambda line: print(line, flush=True))
+            app = create_app(task, store, max_body_bytes=a.max_body_bytes, hosts=served_hosts(a.host),
+                             allowed_hosts=a.allow_host)
+            serve(app, a.host, a.port, announce=lambda line: print(line, flush=True))
         elif a.command == "export":
             from srs_torchrl.collect.export import export_csv, train_command
 
@@ -103,7 +114,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     task = task_for_group(group, map_file)
                     subs = [s for s in store.submissions(domain=group["domain"], map=group["map"])
                             if s["map_digest"] == group["map_digest"]]
-                    out = plot_subgoals(task, subs, a.plot or f"subgoals_{group['domain']}.png")
+                    from srs_torchrl.collect.export import check_out_path
+
+                    plot = check_out_path(store.path, a.plot or f"subgoals_{group['domain']}.png", "--plot")
+                    out = plot_subgoals(task, subs, plot)
                     print(f"wrote {out}")
     except (ValueError, OSError) as e:
         parser.exit(2, f"{parser.prog} {a.command}: error: {e}\n")

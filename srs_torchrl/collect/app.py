@@ -15,24 +15,29 @@ API (JSON in, JSON out; errors are ``{"detail": "<message>"}``, the text the pag
     POST /api/submissions                   {"participant", "subgoals" | "answer"}    201
     GET  /api/submissions/{participant}     that participant's own submission
 
-A refused request stores nothing: 400 (body is not JSON), 404 (unknown participant), 409 (a
-second submission, or a participant of another task), 413 (body over the size limit), 415
-(not ``application/json``), 422 (a wall, an obstacle, outside the map, too many or no subgoals,
-a wrong field). The responses carry a strict Content-Security-Policy and ``nosniff``.
+A refused request stores nothing: 400 (the body is not UTF-8 JSON text, or holds a lone
+surrogate), 403 (a foreign ``Host``, or a change requested from a foreign ``Origin``:
+:mod:`~srs_torchrl.collect.hosts`), 404 (unknown participant), 409 (a second submission, or a
+participant of another task), 413 (body over the size limit), 415 (not ``application/json``),
+422 (a wall, an obstacle, outside the map, the start or the goal, a repeated subgoal, too many or
+no subgoals, a wrong field). The responses carry a strict Content-Security-Policy and ``nosniff``.
 """
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 
 from fastapi import FastAPI, HTTPException, Request
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
 from starlette.concurrency import run_in_threadpool
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from srs_torchrl.collect.assets import SCRIPT, STYLE
+from srs_torchrl.collect.assets import SCRIPT, STYLE, scene_picture
+from srs_torchrl.collect.hosts import LOOPBACK_HOSTS, HostGuard
+from srs_torchrl.collect.jsonbody import read_json_object
 from srs_torchrl.collect.pages import consent_page, done_page, error_page, task_page
 from srs_torchrl.collect.store import AlreadySubmitted, SubmissionStore, UnknownParticipant
-from srs_torchrl.collect.tasks import SubmissionError, Task
+from srs_torchrl.collect.tasks import SubmissionError, Task, json_kind
 
 __all__ = ["BodySizeLimit", "SecurityHeaders", "create_app"]
 
@@ -44,7 +49,9 @@ _SECURITY_HEADERS = {
     "content-security-policy": "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self'; "
                                "connect-src 'self'; form-action 'self'; frame-ancestors 'none'; base-uri 'none'",
     "x-content-type-options": "nosniff",
-    "referrer-policy": "no-referrer",
+    # same-origin, not no-referrer: with no-referrer a browser sends "Origin: null" on the page's own
+    # form POST, which the Origin check (hosts.py) must refuse; other sites still get no referrer.
+    "referrer-policy": "same-origin",
     "cache-control": "no-store",
 }
 
@@ -64,7 +71,8 @@ class BodySizeLimit:
         >>> from fastapi.testclient import TestClient
         >>> from srs_torchrl.collect import SubmissionStore, make_task
         >>> app = create_app(make_task(), SubmissionStore(Path(tempfile.mkdtemp()) / "db.sqlite"), max_body_bytes=100)
-        >>> r = TestClient(app).post("/api/check", content=b"x" * 101, headers={"content-type": "application/json"})
+        >>> client = TestClient(app, base_url="http://127.0.0.1:8000")
+        >>> r = client.post("/api/check", content=b"x" * 101, headers={"content-type": "application/json"})
         >>> r.status_code, r.json()["detail"]
         (413, 'request body too large: 101 bytes, the limit is 100 bytes')
     """
@@ -140,20 +148,25 @@ def _html(page: str, status: int = 200) -> HTMLResponse:
     return HTMLResponse(page, status_code=status)
 
 
-def create_app(task: Task, store: SubmissionStore, max_body_bytes: int = MAX_BODY_BYTES) -> FastAPI:
+def create_app(task: Task, store: SubmissionStore, max_body_bytes: int = MAX_BODY_BYTES,
+               hosts: Sequence[str] = LOOPBACK_HOSTS, allowed_hosts: Sequence[str] = ()) -> FastAPI:
     """The app for one task and one database.
 
     Args:
         task: what participants are asked (:func:`~srs_torchrl.collect.tasks.make_task`).
         store: where submissions go.
         max_body_bytes: the largest request body accepted (413 above it).
+        hosts: the ``Host`` names it answers (default this machine's loopback names;
+            :func:`~srs_torchrl.collect.hosts.served_hosts` gives those of another address).
+        allowed_hosts: more names (``--allow-host``: a reverse proxy's public name), also accepted
+            as the host of a request's ``Origin``.
 
     Examples:
         >>> import tempfile; from pathlib import Path
         >>> from fastapi.testclient import TestClient
         >>> from srs_torchrl.collect import SubmissionStore, make_task
         >>> store = SubmissionStore(Path(tempfile.mkdtemp()) / "db.sqlite")
-        >>> client = TestClient(create_app(make_task("fourrooms"), store))
+        >>> client = TestClient(create_app(make_task("fourrooms"), store), base_url="http://127.0.0.1:8000")
         >>> pid = client.post("/api/participants").json()["participant"]
         >>> r = client.post("/api/submissions", json={"participant": pid, "subgoals": [{"row": 0, "col": 0}]})
         >>> r.status_code, r.json()["detail"]
@@ -163,13 +176,17 @@ def create_app(task: Task, store: SubmissionStore, max_body_bytes: int = MAX_BOD
     """
     app = FastAPI(title="srs_torchrl subgoal collection", docs_url=None, redoc_url=None, openapi_url=None)
 
+    # The last added runs first: the headers go on every answer, a foreign request gets nothing
+    # else, and a body over the limit is refused before anything reads it.
+    app.add_middleware(BodySizeLimit, max_bytes=max_body_bytes)
+    app.add_middleware(HostGuard, hosts=hosts, allowed=allowed_hosts)
     app.add_middleware(SecurityHeaders)
-    app.add_middleware(BodySizeLimit, max_bytes=max_body_bytes)  # outermost: runs before anything reads a body
 
     # -- helpers ---------------------------------------------------------------------------------
     def known(participant: str) -> dict:
         """The participant's row; 404 if unknown, 409 if they started another task."""
-        row = store.participant(participant) if len(participant) <= 64 else None
+        # An id is 32 hex digits: anything else (too long, not ASCII) is no one's, unasked.
+        row = store.participant(participant) if len(participant) <= 64 and participant.isascii() else None
         if row is None:
             raise HTTPException(404, "unknown participant: open the start page to get a new link")
         if (row["domain"], row["map_digest"]) != (task.domain, task.digest):
@@ -181,26 +198,19 @@ def create_app(task: Task, store: SubmissionStore, max_body_bytes: int = MAX_BOD
         ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()
         if ctype != "application/json":
             raise HTTPException(415, f"expected a JSON body (content-type application/json), got {ctype or 'none'!r}")
-        raw = await request.body()
-        if not raw.strip():
-            raise HTTPException(400, "the request body is empty: expected a JSON object")
-
-        def no_constants(name):  # json accepts NaN and Infinity by default; JSON itself does not
-            raise ValueError(f"{name} is not valid JSON")
-
         try:
-            payload = json.loads(raw, parse_constant=no_constants)
-        except (ValueError, RecursionError) as e:
-            raise HTTPException(400, f"the request body is not valid JSON: {str(e)[:120]}") from None
-        if not isinstance(payload, dict):
-            raise HTTPException(422, f"expected a JSON object, got a JSON {type(payload).__name__}")
-        return payload
+            return read_json_object(await request.body())
+        except SubmissionError as e:
+            raise HTTPException(e.status, str(e)) from None
 
     def participant_of(payload: dict) -> dict:
-        pid = payload.get("participant")
-        if not isinstance(pid, str):
+        if "participant" not in payload:
             raise HTTPException(422, "missing field 'participant': expected the participant id (text) from the "
                                      "start page")
+        pid = payload["participant"]
+        if not isinstance(pid, str):
+            raise HTTPException(422, f"'participant' must be the participant id (text) from the start page, got "
+                                     f"{json_kind(pid)}")
         return known(pid)
 
     def parse(payload: dict, final: bool) -> tuple[list[dict], str | None]:
@@ -252,6 +262,10 @@ def create_app(task: Task, store: SubmissionStore, max_body_bytes: int = MAX_BOD
     @app.get("/static/collect.css")
     def style():
         return Response(STYLE, media_type="text/css")
+
+    @app.get("/static/pickplace-scene.png")
+    def scene():
+        return Response(scene_picture(), media_type="image/png")
 
     # -- API -------------------------------------------------------------------------------------
     @app.get("/api/task")

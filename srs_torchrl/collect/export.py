@@ -10,6 +10,13 @@ A four-rooms or pinball file is read back with
 :func:`~srs_torchrl.shaping.sources.read_subgoal_csv` before it replaces the output, so a file
 this writes is one ``python -m srs_torchrl.train shaping.subgoals=<file>`` accepts. The export
 reads only the database file: it needs no server and no network.
+
+The export never harms the study: :func:`check_out_path` refuses an ``--out`` that is the
+database itself (by any spelling, link or hard link), one of SQLite's side files (``-wal``,
+``-shm``, ``-journal``), another SQLite database or a folder, before anything is written; the
+file is written beside ``--out`` and renamed over it only when complete, and a failed export
+leaves nothing behind. Free-text answers are made safe for spreadsheets
+(:func:`~srs_torchrl.collect.safe_text.spreadsheet_cell`); the database keeps them as written.
 """
 from __future__ import annotations
 
@@ -18,9 +25,10 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from srs_torchrl.collect.safe_text import spreadsheet_cell
 from srs_torchrl.collect.store import SubmissionStore
 
-__all__ = ["COLUMNS", "ExportResult", "export_csv", "select_group", "train_command"]
+__all__ = ["COLUMNS", "ExportResult", "check_out_path", "export_csv", "select_group", "train_command"]
 
 #: The CSV header of each domain.
 COLUMNS = {
@@ -71,6 +79,51 @@ def select_group(store: SubmissionStore, domain: str | None = None, map: str | N
     return groups[0]
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def check_out_path(db: str | os.PathLike, out: str | os.PathLike, option: str = "--out") -> Path:
+    """``out`` if an export (or ``summary --plot``) may write it; else a ``ValueError`` saying why.
+
+    ``option`` is the command-line option named in the message. Nothing is written.
+
+    Examples:
+        >>> import tempfile
+        >>> tmp = Path(tempfile.mkdtemp()); db = SubmissionStore(tmp / "s.sqlite").path
+        >>> check_out_path(db, tmp / "mine.csv").name
+        'mine.csv'
+        >>> check_out_path(db, tmp / "." / "s.sqlite")
+        Traceback (most recent call last):
+        ...
+        ValueError: --out ...: that is the database itself (--db ...): choose another file name, e.g. ....csv
+    """
+    db, out = Path(db), Path(out)
+    suffix = ".png" if option == "--plot" else ".csv"
+    if _same_file(db, out) or out.resolve() == db.resolve():
+        raise ValueError(f"{option} {str(out)!r}: that is the database itself (--db {str(db)!r}): choose another file "
+                         f"name, e.g. {db.with_suffix(suffix).name}")
+    for side in ("-wal", "-shm", "-journal"):
+        twin = db.with_name(db.name + side)
+        if _same_file(twin, out) or out.resolve() == twin.resolve():
+            raise ValueError(f"{option} {str(out)!r}: that is SQLite's {side[1:]} file of the database {str(db)!r}; "
+                             f"writing it would corrupt the database: choose another file name")
+    if out.is_dir():
+        raise ValueError(f"{option} {str(out)!r} is a folder: expected a file name, e.g. "
+                         f"{str(out / ('subgoals' + suffix))!r}")
+    if out.is_file():
+        with out.open("rb") as f:
+            if f.read(16) == b"SQLite format 3\x00":
+                raise ValueError(f"{option} {str(out)!r} is a SQLite database: an export does not overwrite a "
+                                 f"database, choose a {suffix} file name")
+    if not out.parent.is_dir():
+        raise ValueError(f"{option} {str(out)!r}: the folder {str(out.parent)!r} does not exist")
+    return out
+
+
 def export_csv(store: SubmissionStore, out: str | os.PathLike, domain: str | None = None,
                map: str | None = None) -> ExportResult:
     """Writes the submissions of one domain and map to ``out`` in the subgoal CSV schema.
@@ -95,27 +148,32 @@ def export_csv(store: SubmissionStore, out: str | os.PathLike, domain: str | Non
     rows = []
     for s in subs:
         if group["domain"] == "pickplace":
-            rows.append({"series": s["id"], "submitted_at": s["submitted_at"], "answer": s["answer"]})
+            rows.append({"series": s["id"], "submitted_at": s["submitted_at"],
+                         "answer": spreadsheet_cell(s["answer"] or "")})  # no formula when a spreadsheet opens it
             continue
         for k, g in enumerate(s["subgoals"], start=1):
             rows.append({"series": s["id"], "order": k, **{c: g[c] for c in columns[2:]}})
-    out = Path(out)
-    if out.parent and not out.parent.exists():
-        raise ValueError(f"--out {str(out)!r}: the folder {str(out.parent)!r} does not exist")
+    out = check_out_path(store.path, out)
     tmp = out.with_name(f".{out.name}.tmp")
-    with tmp.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)  # floats are written with repr(): they read back exactly
-    if group["domain"] != "pickplace":
-        from srs_torchrl.shaping.sources import STATE_COLUMNS, read_subgoal_csv
+    if tmp.is_symlink() or tmp.is_file():
+        tmp.unlink()  # left by an export that was killed
+    try:
+        with tmp.open("x", newline="", encoding="utf-8") as f:  # "x": never through a link someone left there
+            writer = csv.DictWriter(f, fieldnames=columns)
+            writer.writeheader()
+            writer.writerows(rows)  # floats are written with repr(): they read back exactly
+        if group["domain"] != "pickplace":
+            from srs_torchrl.shaping.sources import STATE_COLUMNS, read_subgoal_csv
 
-        try:  # the trainer's own reader: what this writes is what it accepts
-            read_subgoal_csv(tmp, STATE_COLUMNS[group["domain"]], ("radius",) if group["domain"] == "pinball" else ())
-        except ValueError as e:
-            tmp.unlink()
-            raise ValueError(f"the exported file does not read back as a subgoal file: {e}") from None
-    os.replace(tmp, out)  # a reader of ``out`` never sees half a file
+            try:  # the trainer's own reader: what this writes is what it accepts
+                read_subgoal_csv(tmp, STATE_COLUMNS[group["domain"]],
+                                 ("radius",) if group["domain"] == "pinball" else ())
+            except ValueError as e:
+                raise ValueError(f"the exported file does not read back as a subgoal file: {e}") from None
+        os.replace(tmp, out)  # a reader of ``out`` never sees half a file
+    finally:
+        if tmp.is_file() or tmp.is_symlink():
+            tmp.unlink()  # a failed export leaves nothing behind
     return ExportResult(out, group["domain"], group["map"], len(subs), len(rows))
 
 

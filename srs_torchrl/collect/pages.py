@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import html
 import json
+import math
 
-from srs_torchrl.collect.tasks import PRIVACY, Task
+from srs_torchrl.collect.tasks import PICKPLACE_SCENE, PRIVACY, Task, limits_text
 
-__all__ = ["consent_page", "done_page", "error_page", "paragraphs", "task_page"]
+__all__ = ["consent_page", "describe", "done_page", "error_page", "paragraphs", "task_page"]
 
 _DOMAIN_TITLES = {"fourrooms": "Four rooms", "pinball": "Pinball", "pickplace": "Pick and place"}
 
@@ -27,6 +28,30 @@ def paragraphs(text: str) -> str:
     """
     parts = [" ".join(p.split()) for p in text.replace("\r\n", "\n").split("\n\n")]
     return "\n".join(f"<p>{html.escape(p)}</p>" for p in parts if p)
+
+
+def describe(task: Task, subgoal: dict) -> str:
+    """A subgoal in words for the participant (rows and columns counted from 1, as people count).
+
+    The page's script writes the same words for the list beside the map.
+
+    Examples:
+        >>> from srs_torchrl.collect.tasks import make_task
+        >>> describe(make_task("fourrooms"), {"row": 6, "col": 2, "state": 51})
+        'row 7 of 13, column 3 of 13 (a doorway)'
+        >>> describe(make_task("pinball"), {"x": 0.3, "y": 0.75, "radius": 0.04})
+        'point 30% from the left, 75% from the bottom'
+    """
+    if "row" in subgoal:
+        data = task.page_data()
+        r, c, free = int(subgoal["row"]), int(subgoal["col"]), data["free"]
+        wall = lambda i, j: not (0 <= i < data["rows"] and 0 <= j < data["cols"]) or not free[i][j]  # noqa: E731
+        door = (wall(r, c - 1) and wall(r, c + 1)) or (wall(r - 1, c) and wall(r + 1, c))
+        return f"row {r + 1} of {data['rows']}, column {c + 1} of {data['cols']}" + (" (a doorway)" if door else "")
+    def percent(v) -> int:  # as the script's Math.round
+        return math.floor(float(v) * 100 + 0.5)
+
+    return f"point {percent(subgoal['x'])}% from the left, {percent(subgoal['y'])}% from the bottom"
 
 
 def _page(title: str, body: str, script: bool = False) -> str:
@@ -92,19 +117,26 @@ def task_page(task: Task, participant: str) -> str:
     """
     data = {**task.page_data(), "participant": participant}
     if task.domain == "pickplace":
-        work = f"""<section id="instructions">{paragraphs(task.instructions)}</section>
+        scene = data["scene"]
+        work = f"""<figure id="scene">
+<img src="{html.escape(scene["src"])}" width="{int(scene["width"])}" height="{int(scene["height"])}"
+ alt="{html.escape(scene["alt"])}">
+</figure>
+<section id="instructions">{paragraphs(PICKPLACE_SCENE)}</section>
 <label for="answer" class="question">{html.escape(data["question"])}</label>
 <textarea id="answer" rows="10" maxlength="{int(data["max_chars"])}" placeholder="First, ... Then, ..."></textarea>
 <p class="counter"><span id="chars">0</span> / {int(data["max_chars"])} characters</p>"""
     else:
-        limits = (f"at most {task.max_subgoals}" if task.min_subgoals == 1
-                  else f"{task.min_subgoals} to {task.max_subgoals}")
-        legend = ("Red: the start. Blue: the goal." if task.domain == "fourrooms"
-                  else "Red cross: the start. Blue circle: the target.")
-        work = f"""<p class="hint">Click the map to place subgoals in order ({html.escape(limits)}). {legend}</p>
+        limits = limits_text(task.min_subgoals, task.max_subgoals)
+        legend = ("Red S: the start. Blue G: the goal." if task.domain == "fourrooms"
+                  else "Red cross: the start. Blue circle: the target. A red circle was refused.")
+        work = f"""<p class="hint">Click the map to place subgoals in order ({html.escape(limits)}). {legend}
+Keyboard: Tab to the map, arrow keys to move, Enter to place.</p>
 <div class="work">
-<canvas id="map" width="520" height="520" aria-label="map: click to place the next subgoal"></canvas>
+<canvas id="map" width="520" height="520" tabindex="0"
+ aria-label="map: click, or move with the arrow keys and press Enter, to place the next subgoal"></canvas>
 <div class="side">
+<p id="cursor" class="muted" aria-live="polite"></p>
 <h2>Your subgoals</h2>
 <ol id="subgoal-list"></ol>
 <p id="empty-list" class="muted">None yet.</p>
@@ -131,15 +163,16 @@ def done_page(task: Task, submission: dict) -> str:
         False
     """
     if task.domain == "pickplace":
-        shown = f'<blockquote id="answer">{paragraphs(submission["answer"] or "")}</blockquote>'
+        # As written, line breaks included (the style sheet keeps them: white-space: pre-wrap).
+        shown = f'<blockquote id="answer" class="answer">{html.escape(submission["answer"] or "")}</blockquote>'
     else:
-        items = []
-        for g in submission["subgoals"]:
-            if "state" in g:
-                items.append(f"cell (row {int(g['row'])}, col {int(g['col'])})")
-            else:
-                items.append(f"point ({float(g['x']):.3f}, {float(g['y']):.3f})")
-        shown = '<ol id="saved">' + "".join(f"<li>{html.escape(i)}</li>" for i in items) + "</ol>"
+        from srs_torchrl.collect.mapsvg import map_svg
+
+        items = "".join(f"<li>{html.escape(describe(task, g))}</li>" for g in submission["subgoals"])
+        shown = f"""<div class="work">
+{map_svg(task, submission["subgoals"])}
+<div class="side"><h2>In order</h2><ol id="saved">{items}</ol></div>
+</div>"""
     n = len(submission["subgoals"])
     what = "Your answer was" if task.domain == "pickplace" else f"Your {n} subgoal{'s' if n != 1 else ''} were"
     if n == 1 and task.domain != "pickplace":

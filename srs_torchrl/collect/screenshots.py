@@ -7,8 +7,8 @@ size on the page and the task's grid, so they test the page's own coordinate map
 
     python -m srs_torchrl.collect.screenshots --out docs/collect
 
-writes one PNG per page and state (consent, map with subgoals, a refused click, confirmation)
-for each domain, each from a fresh server and database.
+writes one PNG per page and state (consent, map with subgoals, a refused click, confirmation,
+and a phone-sized view) for each domain, each from a fresh server and database.
 """
 from __future__ import annotations
 
@@ -20,9 +20,12 @@ from contextlib import contextmanager
 from pathlib import Path
 
 __all__ = [
-    "BROWSER_ARGS", "browser_page", "click_cell", "click_point", "make_screenshots", "missing_browser", "start",
-    "submit", "wait_for_message", "wait_for_subgoals",
+    "BROWSER_ARGS", "PHONE", "browser_page", "click_cell", "click_point", "focus_map", "horizontal_overflow",
+    "make_screenshots", "missing_browser", "start", "submit", "wait_for_message", "wait_for_subgoals",
 ]
+
+#: A phone's viewport (CSS pixels): the pages must fit it without scrolling sideways.
+PHONE = {"width": 390, "height": 844}
 
 #: Chromium flags for a sandboxed, offline, headless run (no sandbox: CI runs as root).
 BROWSER_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
@@ -62,7 +65,8 @@ def browser_page(width: int = 1000, height: int = 640) -> Iterator:
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium_executable(), args=BROWSER_ARGS)
         try:
-            page = browser.new_page(viewport={"width": width, "height": height})
+            # A context of its own (not browser.new_page): a test can open a second tab in it.
+            page = browser.new_context(viewport={"width": width, "height": height}).new_page()
             page.set_default_timeout(15_000)
             yield page
         finally:
@@ -119,22 +123,25 @@ def wait_for_message(page, text: str) -> str:
     return page.inner_text("#message")
 
 
+def focus_map(page, limit: int = 20) -> None:
+    """Presses Tab until the map has the keyboard focus (as a person without a mouse would)."""
+    for _ in range(limit):
+        page.keyboard.press("Tab")
+        if page.evaluate("() => document.activeElement && document.activeElement.id") == "map":
+            return
+    raise AssertionError(f"the map did not get the focus after {limit} presses of Tab")
+
+
+def horizontal_overflow(page) -> int:
+    """How many CSS pixels the page is wider than its viewport (0: no sideways scrolling)."""
+    return page.evaluate("() => document.documentElement.scrollWidth - document.documentElement.clientWidth")
+
+
 def submit(page) -> str:
     """Presses Submit and waits for the confirmation page; returns its text."""
     page.click("#submit")
     page.wait_for_url("**/done/*")
     return page.inner_text("#confirmation")
-
-
-def _obstacle_point(pmap) -> tuple[float, float]:
-    """A point inside an obstacle (not a wall) of a pinball map, for the refused-click picture."""
-    import torch
-
-    g = torch.linspace(0.05, 0.95, 37, dtype=torch.float64)
-    pts = torch.cartesian_prod(g, g)
-    inside = pts[~pmap.is_free(pts)]
-    inside = inside[((inside > 0.1) & (inside < 0.9)).all(-1)]
-    return tuple(inside[len(inside) // 2].tolist())
 
 
 def make_screenshots(out: str | Path) -> list[Path]:
@@ -164,14 +171,21 @@ def make_screenshots(out: str | Path) -> list[Path]:
             _shot(page, out, "fourrooms-3-map")
             submit(page)
             _shot(page, out, "fourrooms-4-done")
+            page.set_viewport_size(PHONE)
+            start(page, url)
+            click_cell(page, 6, 2)
+            wait_for_subgoals(page, 1)
+            _shot(page, out, "fourrooms-5-phone")
+            page.set_viewport_size({"width": 1000, "height": 640})
 
         with server("pinball") as url:
             start(page, url, out, "pinball-")
-            click_point(page, *_obstacle_point(make_task("pinball").map))
-            wait_for_message(page, "inside an obstacle")
+            click_point(page, 0.344, 0.75)
+            wait_for_subgoals(page, 1)
+            click_point(page, 0.75, 0.305)  # participant 11's second subgoal: its circle overlaps an obstacle
+            wait_for_message(page, "overlaps an obstacle")
             _shot(page, out, "pinball-2-refused")
-            for x, y in ((0.344, 0.75), (0.75, 0.305)):  # participant 11's series in the paper's data
-                click_point(page, x, y)
+            click_point(page, 0.66, 0.305)  # the nearest place where the whole circle is free
             wait_for_subgoals(page, 2)
             _shot(page, out, "pinball-3-map")
             submit(page)
@@ -179,14 +193,17 @@ def make_screenshots(out: str | Path) -> list[Path]:
 
         with server("pickplace") as url:
             start(page, url, out, "pickplace-")
-            page.fill("#answer", "First, move your open hand right above the block. Then close your hand around "
-                                 "the block so that you hold it. Then carry it to the red ball and keep it there.")
+            page.fill("#answer", "First, move your open hand right above the block.\nThen close your hand around "
+                                 "the block so that you hold it.\nThen carry it to the red ball and keep it there.")
             _shot(page, out, "pickplace-2-answer")
             submit(page)
             _shot(page, out, "pickplace-3-done")
-    names = ("fourrooms-1-consent", "fourrooms-2-refused", "fourrooms-3-map", "fourrooms-4-done", "pinball-1-consent",
-             "pinball-2-refused", "pinball-3-map", "pinball-4-done", "pickplace-1-consent", "pickplace-2-answer",
-             "pickplace-3-done")
+            page.set_viewport_size(PHONE)
+            start(page, url)
+            _shot(page, out, "pickplace-4-phone")
+    names = ("fourrooms-1-consent", "fourrooms-2-refused", "fourrooms-3-map", "fourrooms-4-done", "fourrooms-5-phone",
+             "pinball-1-consent", "pinball-2-refused", "pinball-3-map", "pinball-4-done", "pickplace-1-consent",
+             "pickplace-2-answer", "pickplace-3-done", "pickplace-4-phone")
     return [out / f"{name}.png" for name in names]
 
 

@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
-__all__ = ["bind", "running", "serve", "url_of"]
+__all__ = ["bind", "public_warning", "running", "serve", "url_of", "urls_of"]
 
 
 def bind(host: str = "127.0.0.1", port: int = 8000) -> socket.socket:
@@ -44,6 +44,43 @@ def url_of(sock: socket.socket) -> str:
     return f"http://{shown}:{port}/"
 
 
+def urls_of(sock: socket.socket) -> list[str]:
+    """Every URL the server can be opened at: this machine's first, then its network addresses.
+
+    Examples:
+        >>> sock = bind("127.0.0.1", 0)
+        >>> urls_of(sock) == [url_of(sock)]
+        True
+        >>> sock.close()
+    """
+    from srs_torchrl.collect.hosts import network_addresses
+
+    host, port = sock.getsockname()[:2]
+    urls = [url_of(sock)]
+    if host in ("0.0.0.0", "::"):
+        urls += [f"http://{f'[{a}]' if ':' in a else a}:{port}/" for a in network_addresses()
+                 if host == "::" or ":" not in a]  # 0.0.0.0 is IPv4 only
+    return urls
+
+
+def public_warning(host: str) -> str | None:
+    """The warning for a server that listens beyond this machine (None on loopback).
+
+    Examples:
+        >>> public_warning("127.0.0.1") is None, "WARNING" in public_warning("0.0.0.0")
+        (True, True)
+    """
+    from srs_torchrl.collect.hosts import is_loopback
+
+    if is_loopback(host):
+        return None
+    where = "every network interface" if host in ("0.0.0.0", "::", "") else f"the network address {host}"
+    return (f"WARNING: --host {host} listens on {where}: anyone who can reach this machine can open the study and "
+            f"submit. There is no HTTPS and no login; for a study on the internet put a reverse proxy with HTTPS "
+            f"(and, if needed, a password) in front of a server on 127.0.0.1, and name its public host with "
+            f"--allow-host (see the README, 'Collecting subgoals from people').")
+
+
 def _config(app):
     import uvicorn
 
@@ -52,11 +89,14 @@ def _config(app):
 
 
 def serve(app, host: str = "127.0.0.1", port: int = 8000, announce: Callable[[str], None] = print) -> None:
-    """Serves ``app`` until Ctrl-C; ``announce`` gets the line with the URL to open."""
+    """Serves ``app`` until Ctrl-C; ``announce`` gets the lines with the URLs to open."""
     import uvicorn
 
     sock = bind(host, port)
-    announce(f"Open {url_of(sock)} in a browser (Ctrl-C stops the server).")
+    first, *others = urls_of(sock)
+    announce(f"Open {first} in a browser (Ctrl-C stops the server).")
+    for url in others:
+        announce(f"From other machines: {url}")
     uvicorn.Server(_config(app)).run(sockets=[sock])
 
 

@@ -5,12 +5,17 @@ The four-rooms picture is the report's subgoal heat map (``subgoals_fourrooms.pn
 scale, here with the counts written in the cells as in the paper's figure. The pinball picture
 is :func:`srs_torchrl.plots.pinball.save_pinball_figure` of the series: the map with every
 participant's numbered subgoal circles. Pick-and-place has no map; its table shows the answers.
+
+Everything a participant or a map file wrote reaches the terminal through
+:func:`~srs_torchrl.collect.safe_text.visible`: an escape sequence, a NUL or a right-to-left
+override in an answer is printed as ``\\x1b``, ``\\x00``, ``\\u202e`` and does nothing.
 """
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
+from srs_torchrl.collect.safe_text import visible
 from srs_torchrl.collect.store import SubmissionStore
 from srs_torchrl.collect.tasks import FourRoomsTask, PinballTask, Task, make_task
 
@@ -18,7 +23,13 @@ __all__ = ["fourrooms_heatmap", "plot_subgoals", "summary_table", "task_for_grou
 
 
 def _one_line(text: str, width: int) -> str:
-    text = " ".join((text or "").split())  # no newlines or control whitespace in a terminal table
+    """``text`` on one line of at most ``width`` characters, every control character visible.
+
+    Examples:
+        >>> _one_line("First reach.\\nThen \\x1b[2Jgrasp.", 60)
+        'First reach.\\\\nThen \\\\x1b[2Jgrasp.'
+    """
+    text = visible((text or "").strip())
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
@@ -45,7 +56,7 @@ def summary_table(store: SubmissionStore, domain: str | None = None) -> str:
     if not groups:
         return f"{store.path}: no participants yet" + (f" for domain {domain!r}" if domain else "")
     for g in groups:
-        lines.append(f"{g['domain']}, map {g['map']}: {g['started']} started, {g['submitted']} submitted")
+        lines.append(f"{g['domain']}, map {visible(g['map'])}: {g['started']} started, {g['submitted']} submitted")
         subs = [s for s in store.submissions(domain=g["domain"], map=g["map"]) if s["map_digest"] == g["map_digest"]]
         if not subs:
             continue
@@ -59,7 +70,8 @@ def summary_table(store: SubmissionStore, domain: str | None = None) -> str:
             else:
                 shown = " -> ".join(f"({x['x']:.3f},{x['y']:.3f})" for x in s["subgoals"])
             # The id's first 8 hex digits tell submissions apart; the whole id is in the database.
-            lines.append(f"  {s['id']:>6}  {s['submitted_at'][:23]:<23}  {s['participant_id'][:8]:<11}  {shown}")
+            when, who = visible(s["submitted_at"][:23]), visible(s["participant_id"][:8])
+            lines.append(f"  {s['id']:>6}  {when:<23}  {who:<11}  {shown}")
     return "\n".join(lines)
 
 
@@ -106,9 +118,12 @@ def fourrooms_heatmap(task: FourRoomsTask, submissions: list[dict], path: str | 
             ax.text(c, r, f"{int(n)}", ha="center", va="center", fontsize=7,
                     color="black" if n > counts.max() / 2 else "white")
     data = task.page_data()
+    # Start and goal as a coloured frame with the letter in the corner: a count in the cell stays readable.
+    from matplotlib.patches import Rectangle
+
     for (r, c), label, color in ((data["start"], "S", "tab:red"), (data["goal"], "G", "tab:blue")):
-        ax.text(c, r, label, ha="center", va="center", fontsize=8, fontweight="bold", color="white",
-                bbox={"boxstyle": "square,pad=0.2", "facecolor": color, "edgecolor": "none"})
+        ax.add_patch(Rectangle((c - 0.45, r - 0.45), 0.9, 0.9, fill=False, edgecolor=color, linewidth=2))
+        ax.text(c - 0.4, r - 0.4, label, ha="left", va="top", fontsize=5, fontweight="bold", color=color)
     ax.set(title=_title(submissions), xticks=[], yticks=[])
     fig.colorbar(im, ax=ax, fraction=0.046, label="times chosen")
     path = Path(path)

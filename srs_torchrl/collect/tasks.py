@@ -45,8 +45,10 @@ You can help it learn faster. Mark the subgoals you would pass through, in order
 from S to G. A subgoal is a place the robot should reach on its way; you do not need to draw the \
 whole path, only the few places that matter.
 
-Click a white cell to place the next subgoal; its number shows the order. Undo removes the last \
-subgoal and Clear removes them all. Press Submit when you are done."""
+Click a white cell to place the next subgoal; its number shows the order. Without a mouse, press \
+Tab to reach the map, move the dashed frame with the arrow keys and press Enter. The start and the \
+goal are not subgoals, and each cell can be chosen once. Undo removes the last subgoal and Clear \
+removes them all. Press Submit when you are done."""
 
 PINBALL_INSTRUCTIONS = """\
 A ball starts at the red cross and has to reach the blue circle. It can be pushed up, down, left \
@@ -57,8 +59,11 @@ You can help it learn faster. Mark the subgoals you would pass through, in order
 from the red cross to the blue circle. A subgoal is a place the ball should pass on its way; the \
 green circle around it shows how close the ball's centre has to come.
 
-Click a point in the white free space to place the next subgoal; its number shows the order. Undo \
-removes the last subgoal and Clear removes them all. Press Submit when you are done."""
+Click a point in the white free space to place the next subgoal; its number shows the order. The \
+whole circle has to lie in the white free space: a circle that touches a grey obstacle, leaves the \
+map, covers the start or touches the target is drawn red and not placed, with the reason. Without \
+a mouse, press Tab to reach the map, move the dashed circle with the arrow keys and press Enter. \
+Undo removes the last subgoal and Clear removes them all. Press Submit when you are done."""
 
 PICKPLACE_INSTRUCTIONS = """\
 A robot arm stands at a table. On the table lies a block, and above the table floats a target \
@@ -70,8 +75,20 @@ lift nothing.
 Glossary. Gripper: the robot's hand, two fingers that open and close. Grasp: close the gripper \
 around the block so that it is held. Target: the place where the block has to end up.
 
-On the next page you will be asked how you would teach the robot. Write what it should achieve, \
-and in which order, rather than how to move each joint."""
+On the next page you will see the scene and be asked how you would teach the robot. Write what it \
+should achieve, and in which order, rather than how to move each joint."""
+
+#: The pick-and-place task page, under the picture of the scene and above the question.
+PICKPLACE_SCENE = """The scene, as the robot's simulator draws it: the robot arm with its gripper (the two fingers at \
+the end of the arm), the block (the small black cube on the table) and the target (the small red \
+ball above the table), where the block has to end up.
+
+Write what the robot should achieve, and in which order, rather than how to move each joint."""
+
+#: The picture of the scene: a MuJoCo render of the task (``python -m srs_torchrl.collect.scene`` remakes it).
+PICKPLACE_PICTURE = {"src": "/static/pickplace-scene.png", "width": 640, "height": 400,
+                     "alt": "The Fetch robot arm at a white table; a small black block lies on the table and a "
+                            "small red ball, the target, floats above it."}
 
 
 class SubmissionError(ValueError):
@@ -92,8 +109,47 @@ class SubmissionError(ValueError):
         self.status = status
 
 
+class LongNumber:
+    """An integer of a request too long to convert (see :mod:`~srs_torchrl.collect.jsonbody`): no field takes it.
+
+    Examples:
+        >>> LongNumber(5000)
+        a 5000-digit number
+    """
+
+    def __init__(self, digits: int):
+        self.digits = digits
+
+    def __repr__(self) -> str:
+        return f"a {self.digits}-digit number"
+
+
+def json_kind(value) -> str:
+    """What a JSON value is, in words: ``null``, ``true``, a number, text, a list, an object.
+
+    Examples:
+        >>> json_kind(None), json_kind([1]), json_kind("x")
+        ('null', 'a list', "text ('x')")
+    """
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return f"the number {_show(value)}"
+    if isinstance(value, LongNumber):
+        return repr(value)
+    if isinstance(value, str):
+        return f"text ({_show(value)})"
+    return "a list" if isinstance(value, list) else "an object"
+
+
 def _show(value, limit: int = 40) -> str:
-    """``repr(value)`` cut to ``limit`` characters: a message never echoes a long input back."""
+    """``repr(value)`` cut to ``limit`` characters: a message never echoes a long input back.
+
+    ``repr`` writes control, format (bidi) and separator characters as escapes, so a message
+    cannot carry them to a page's reader or a log.
+    """
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
@@ -101,16 +157,33 @@ def _show(value, limit: int = 40) -> str:
 def _integer(value, what: str) -> int:
     # JSON true/false arrive as Python bools, which are ints: refuse them explicitly.
     if isinstance(value, bool) or not isinstance(value, int):
-        raise SubmissionError(f"{what} must be a whole number, got {_show(value)}")
+        raise SubmissionError(f"{what} must be a whole number, got {json_kind(value)}")
     return value
 
 
 def _number(value, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SubmissionError(f"{what} must be a number, got {_show(value)}")
+        raise SubmissionError(f"{what} must be a number, got {json_kind(value)}")
     if not math.isfinite(value):
         raise SubmissionError(f"{what} must be a finite number, got {_show(value)}")
     return float(value)
+
+
+#: Page data that is not the map: limits and display aids (the fingerprint of a map must not
+#: change when the page does, or an earlier study's database no longer matches its map).
+_NOT_IN_DIGEST = ("max_subgoals", "min_subgoals", "limits", "scene")
+
+
+def limits_text(min_subgoals: int, max_subgoals: int) -> str:
+    """How many subgoals a participant may place, in words.
+
+    Examples:
+        >>> limits_text(1, 5), limits_text(2, 2), limits_text(2, 4)
+        ('at most 5', 'exactly 2', '2 to 4')
+    """
+    if min_subgoals == max_subgoals:
+        return f"exactly {max_subgoals}"
+    return f"at most {max_subgoals}" if min_subgoals == 1 else f"{min_subgoals} to {max_subgoals}"
 
 
 def _digest(data) -> str:
@@ -141,6 +214,7 @@ class Task:
     instructions: str = ""
     domain: str = field(default="", init=False)
     name: str = field(default="", init=False)
+    _example = ""  # one subgoal as JSON fields, for messages
 
     def __post_init__(self):
         if self.min_subgoals < 1:
@@ -152,7 +226,7 @@ class Task:
     @property
     def digest(self) -> str:
         """A fingerprint of the map (and question) the participant saw."""
-        return _digest({k: v for k, v in self.page_data().items() if k not in ("max_subgoals", "min_subgoals")})
+        return _digest({k: v for k, v in self.page_data().items() if k not in _NOT_IN_DIGEST})
 
     def page_data(self) -> dict:
         """What the page needs to draw the task, as JSON-able data."""
@@ -176,7 +250,7 @@ class Task:
             raise SubmissionError("missing field 'subgoals': expected a list of the subgoals, in order")
         items = payload["subgoals"]
         if not isinstance(items, list):
-            raise SubmissionError(f"'subgoals' must be a list of subgoals, got {_show(items)}")
+            raise SubmissionError(f"'subgoals' must be a list of subgoals, got {json_kind(items)}")
         if final and not items:
             raise SubmissionError("empty submission: place at least one subgoal on the map before you submit")
         if len(items) > self.max_subgoals:
@@ -186,7 +260,7 @@ class Task:
             raise SubmissionError(f"too few subgoals: {len(items)} given, at least {self.min_subgoals} are needed")
         for k, item in enumerate(items, start=1):
             if not isinstance(item, dict):
-                raise SubmissionError(f"subgoal {k} must be an object, got {_show(item)}")
+                raise SubmissionError(f"subgoal {k} must be an object ({{{self._example}}}), got {json_kind(item)}")
         return items
 
     @staticmethod
@@ -222,6 +296,7 @@ class FourRoomsTask(Task):
 
     layout: str = FOURROOMS_LAYOUT
     map_name: str = "fourrooms"
+    _example = '"row": 6, "col": 2'
 
     def __post_init__(self):
         super().__post_init__()
@@ -257,17 +332,28 @@ class FourRoomsTask(Task):
             state = self._grid[r][c]
             if state < 0:
                 raise SubmissionError(f"subgoal {k}: cell (row {r}, col {c}) is a wall: choose a free (white) cell")
+            if state in (self.start, self.goal):
+                which = "the start (S)" if state == self.start else "the goal (G)"
+                raise SubmissionError(f"subgoal {k}: cell (row {r}, col {c}) is {which}: a subgoal is a place on the "
+                                      f"way between them, choose another cell")
+            earlier = [j for j, g in enumerate(out, start=1) if g["state"] == state]
+            if earlier:
+                raise SubmissionError(f"subgoal {k}: cell (row {r}, col {c}) is subgoal {earlier[0]} already: each "
+                                      f"cell can be a subgoal once")
             out.append({"row": r, "col": c, "state": state})
         return out, None
 
 
 @dataclass
 class PinballTask(Task):
-    """Pinball: the participant clicks points; a subgoal is a circle around a point in free space.
+    """Pinball: the participant clicks points; a subgoal is a circle that lies wholly in free space.
 
-    Free space is :meth:`~srs_torchrl.envs.pinball_map.PinballMap.is_free` of the map (inside the
-    walls, in no obstacle), the check the trainer makes of a subgoal file. The circle's radius
-    is the target's unless ``radius`` is given; it is exported as the ``radius`` column.
+    The test is :func:`~srs_torchrl.envs.pinball_subgoals.subgoal_fit`, the one the trainer makes
+    of a subgoal file's centres, here on the whole circle: a circle that overlaps an obstacle or a
+    wall, or reaches past the map's edge, is refused (the trainer, which must keep reading the
+    paper's data, tests centres only). A circle may not cover a start point or touch the target
+    (those are not places on the way), nor repeat an earlier subgoal. The circle's radius is the
+    target's unless ``radius`` is given; it is exported as the ``radius`` column.
 
     Args:
         map: a :class:`PinballMap` (the paper's ``simple`` map by default).
@@ -282,11 +368,16 @@ class PinballTask(Task):
         Traceback (most recent call last):
         ...
         srs_torchrl.collect.tasks.SubmissionError: subgoal 1: point (1.500, 0.500) is outside the map: ...
+        >>> task.parse({"subgoals": [{"x": 0.33, "y": 0.9}]})
+        Traceback (most recent call last):
+        ...
+        srs_torchrl.collect.tasks.SubmissionError: subgoal 1: point (0.330, 0.900): its circle (radius 0.04) ...
     """
 
     map: PinballMap | None = None
     map_name: str = "simple"
     radius: float | None = None
+    _example = '"x": 0.3, "y": 0.75'
 
     def __post_init__(self):
         super().__post_init__()
@@ -309,20 +400,46 @@ class PinballTask(Task):
             "max_subgoals": self.max_subgoals, "min_subgoals": self.min_subgoals,
         }
 
-    def parse(self, payload: dict, final: bool = True) -> tuple[list[dict], str | None]:
+    def _refusal(self, k: int, x: float, y: float) -> str | None:
+        """Why the circle around ``(x, y)`` cannot be subgoal ``k`` (the trainer's test, whole circle), or None."""
         import torch
 
+        from srs_torchrl.envs.pinball_subgoals import FIT_REASONS, subgoal_fit
+
+        at, r = f"subgoal {k}: point ({x:.3f}, {y:.3f})", f"{self.radius:g}"
+        fit = FIT_REASONS[int(subgoal_fit(self.map, torch.tensor([[x, y]], dtype=torch.float64), self.radius)[0])]
+        if fit == "outside":
+            return f"{at} is outside the map: x and y must lie in [0, 1]"
+        if fit == "inside":
+            return f"{at} is inside an obstacle or a wall: choose a point in the white free space"
+        if fit == "leaves":
+            return (f"{at}: its circle (radius {r}) reaches past the edge of the map: place it at least {r} from "
+                    f"the edge")
+        if fit == "overlaps":
+            return (f"{at}: its circle (radius {r}) overlaps an obstacle or a wall: the whole circle must lie in the "
+                    f"white free space, move it at least {r} away from the grey shapes")
+        m = self.map
+        starts = [s for s in m.start.tolist() if math.dist(s, (x, y)) < self.radius]
+        if starts:
+            return f"{at}: its circle covers the start (the red cross): a subgoal is a place on the way, move it away"
+        if math.dist(m.target, (x, y)) < self.radius + m.target_radius:
+            return (f"{at}: its circle touches the target (the blue circle): the target is the goal, not a subgoal; "
+                    f"place subgoals on the way to it")
+        return None
+
+    def parse(self, payload: dict, final: bool = True) -> tuple[list[dict], str | None]:
         out = []
         for k, item in enumerate(self._items(payload, final), start=1):
             self._fields(item, k, ("x", "y"))
             x = _number(item["x"], f"subgoal {k}: 'x'")
             y = _number(item["y"], f"subgoal {k}: 'y'")
-            if not (0.0 <= x <= 1.0 and 0.0 <= y <= 1.0):
-                raise SubmissionError(f"subgoal {k}: point ({x:.3f}, {y:.3f}) is outside the map: x and y must lie "
-                                      f"in [0, 1]")
-            if not bool(self.map.is_free(torch.tensor([[x, y]], dtype=torch.float64))[0]):
-                raise SubmissionError(f"subgoal {k}: point ({x:.3f}, {y:.3f}) is inside an obstacle or a wall: "
-                                      f"choose a point in the white free space")
+            reason = self._refusal(k, x, y)
+            if reason:
+                raise SubmissionError(reason)
+            earlier = [j for j, g in enumerate(out, start=1) if (g["x"], g["y"]) == (x, y)]
+            if earlier:
+                raise SubmissionError(f"subgoal {k}: point ({x:.3f}, {y:.3f}) is subgoal {earlier[0]} already: each "
+                                      f"point can be a subgoal once")
             out.append({"x": x, "y": y, "radius": self.radius})
         return out, None
 
@@ -359,7 +476,8 @@ class PickPlaceTask(Task):
         self.instructions = self.instructions or PICKPLACE_INSTRUCTIONS
 
     def page_data(self) -> dict:
-        return {"domain": self.domain, "map": self.name, "question": self.question, "max_chars": self.max_chars}
+        return {"domain": self.domain, "map": self.name, "question": self.question, "max_chars": self.max_chars,
+                "scene": PICKPLACE_PICTURE}
 
     def parse(self, payload: dict, final: bool = True) -> tuple[list[dict], str | None]:
         unknown = sorted(set(payload) - {"participant", "answer"})
@@ -367,7 +485,8 @@ class PickPlaceTask(Task):
             raise SubmissionError(f"unknown field(s) {_show(unknown, 80)}: expected only 'participant' and 'answer'")
         answer = payload.get("answer")
         if not isinstance(answer, str):
-            raise SubmissionError(f"'answer' must be text, got {_show(answer)}")
+            what = "nothing (the field is missing)" if "answer" not in payload else json_kind(answer)
+            raise SubmissionError(f"'answer' must be text (your answer to the question), got {what}")
         answer = answer.strip()
         if final and not answer:
             raise SubmissionError("empty submission: write your answer in the box before you submit")
@@ -382,8 +501,9 @@ def make_task(domain: str = "fourrooms", map: str | None = None, max_subgoals: i
 
     Args:
         domain: ``fourrooms``, ``pinball`` or ``pickplace``.
-        map: four-rooms: a layout text file (``w`` = wall; default the paper's map); pinball: a
-            standard map name (``simple``, ``hard``, ...) or a ``.cfg`` file; pickplace: unused.
+        map: four-rooms: a layout text file (``w`` = wall; default the paper's map), checked by
+            :func:`~srs_torchrl.collect.maps.check_layout`; pinball: a standard map name (``simple``,
+            ``hard``, ...) or a map file in the map format; pickplace: unused.
         max_subgoals, min_subgoals: the limits of a submission.
         radius: pinball subgoal radius (default the target's).
         instructions: the consent/instructions text (default: the domain's own).
@@ -400,21 +520,18 @@ def make_task(domain: str = "fourrooms", map: str | None = None, max_subgoals: i
     if domain == "fourrooms":
         if map in (None, "fourrooms"):
             return FourRoomsTask(**common)
-        path = Path(map)
-        if not path.is_file():
-            raise ValueError(f"--map {map!r}: no such four-rooms layout file (a text grid, 'w' = wall)")
-        try:
-            return FourRoomsTask(layout=path.read_text(), map_name=path.name, **common)
-        except ValueError as e:
-            raise ValueError(f"--map {map!r}: {e}") from None
+        from srs_torchrl.collect.maps import read_layout_file
+
+        return FourRoomsTask(layout=read_layout_file(map), map_name=Path(map).name, **common)
     if domain == "pinball":
+        from srs_torchrl.collect.maps import read_pinball_file
+
         name = map or "simple"
         if name in STANDARD_MAPS:
             return PinballTask(map=PinballMap.standard(name), map_name=name, radius=radius, **common)
-        path = Path(name)
-        if not path.is_file():
+        if not Path(name).is_file():
             raise ValueError(f"--map {name!r}: neither a standard pinball map {list(STANDARD_MAPS)} nor a map file")
-        return PinballTask(map=PinballMap.from_file(path), map_name=path.name, radius=radius, **common)
+        return PinballTask(map=read_pinball_file(name), map_name=Path(name).name, radius=radius, **common)
     if domain == "pickplace":
         return PickPlaceTask(**common)
     raise ValueError(f"domain={domain!r}: expected one of {DOMAINS}")
