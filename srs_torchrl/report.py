@@ -17,7 +17,12 @@ in the first directory):
   that cannot be made is named with its reason; no method leaves a family silently;
 * ``time_to_threshold.csv``, ``asymptotic.csv``, ``tests.csv``: the same numbers as tables;
 * ``learning_curves.png``, ``kaplan_meier.png``, ``eta_grid.png`` (when etas differ),
-  ``subgoals_fourrooms.png`` (the cells of the subgoal series used).
+  ``subgoals_fourrooms.png`` (the cells of the subgoal series used);
+* for episode domains (:mod:`srs_torchrl.report_sections`): the tables under the other scoring
+  convention (``conventions.csv``; ``--convention`` picks the headline one), series-level tests
+  (``series_tests.csv``), interquartile means with stratified bootstrap intervals (``robust.csv``,
+  ``performance_profile_<env>.png``) and the subgoals that cannot be achieved, with the conditions
+  re-scored without their series.
 
 Every number is computed from the jobs' ``episodes.csv``/``epochs.csv`` files; ``summary.json``
 only marks a directory as a finished job. Episode domains: time to threshold = first episode whose
@@ -61,7 +66,8 @@ PAPER_METHOD_NAMES = {
     "pickplace": {"hsrs": "HSRS", "rsrs": "RSRS", "none": "DDPG", "nrs": "NRS", "hsrs_noher": "HSRS (no HER)",
                   "rsrs_noher": "RSRS (no HER)", "none_noher": "DDPG (no HER)", "nrs_noher": "NRS (no HER)"},
 }
-METHOD_ORDER = ["hsrs", "rsrs", "none", "nrs", "nrs_authors", "nrs_entry_bonus", "hsrs_noher", "rsrs_noher", "none_noher", "nrs_noher"]
+METHOD_ORDER = ["hsrs", "rsrs", "none", "nrs", "nrs_authors", "nrs_entry_bonus", "hsrs_noher", "rsrs_noher",
+                "none_noher", "nrs_noher"]
 
 
 def paper_method(method: str) -> str:
@@ -249,6 +255,8 @@ def build_report(jobs: list[Job], convention: str | None = None) -> dict:
     (:mod:`srs_torchrl.metrics.conventions`); by default, by the jobs' ``env.metrics.convention``.
     Every other convention the domain knows is scored beside it (``dom["conventions"]``).
     """
+    import torch
+
     from srs_torchrl.metrics.conventions import SCORING_RULES, scoring_rule
     from srs_torchrl.report_sections import add_sections
 
@@ -281,8 +289,6 @@ def build_report(jobs: list[Job], convention: str | None = None) -> dict:
                 ttt = time_to_threshold(curve, goal, thresholds, window, first.measure)
                 asym = curve[:, -w:].mean(1)
             else:
-                import torch
-
                 ttt = rule.time_to_threshold(torch.from_numpy(curve), torch.from_numpy(goal), thresholds).numpy()
                 asym = rule.asymptotic(torch.from_numpy(curve)).numpy()
             ttt_by[label], asym_by[label] = ttt, asym
