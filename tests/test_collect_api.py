@@ -279,3 +279,23 @@ def test_configured_text_is_escaped_and_the_data_block_cannot_close_its_script()
     block = _data_block({"map": "</script><script>alert(1)</script>"})
     assert block.count("</script>") == 1 and json.loads(block.split(">", 1)[1].rsplit("<", 1)[0])["map"].startswith(
         "</script>")
+
+
+# -- issue 26: what a participant sees (the browser test checks the same on the page) ----------
+def test_pickplace_page_shows_the_scene_and_the_confirmation_keeps_line_breaks(tmp_path):
+    client, store = make_client(tmp_path, "pickplace", max_body=65536)
+    pid = client.post("/api/participants").json()["participant"]
+    page = client.get(f"/task/{pid}").text
+    assert '<img src="/static/pickplace-scene.png"' in page and "On the next page" not in page
+    picture = client.get("/static/pickplace-scene.png")
+    assert picture.status_code == 200 and picture.headers["content-type"] == "image/png"
+    assert picture.content[:4] == b"\x89PNG"
+    answer = "Reach the block.\nThen grasp it.\n\nThen lift it."
+    assert client.post("/api/submissions", json={"participant": pid, "answer": answer}).status_code == 201
+    assert f'<blockquote id="answer" class="answer">{answer}</blockquote>' in client.get(f"/done/{pid}").text
+
+
+def test_the_limits_read_exactly_when_min_and_max_agree(tmp_path):
+    client, _ = make_client(tmp_path, min_subgoals=2, max_subgoals=2)
+    page = client.get(f"/task/{client.post('/api/participants').json()['participant']}").text
+    assert "(exactly 2)" in page and "2 to 2" not in page

@@ -90,10 +90,13 @@ def test_allow_host_names_a_deployment_behind_a_proxy(tmp_path):
         proxied = {"host": "study.example.org", "origin": "https://study.example.org"}  # as a proxy passes it on
         assert httpx.post(url + "api/participants", headers=proxied).status_code == 201
         assert httpx.post(url + "api/participants", headers={"host": "other.example.org"}).status_code == 403
+        # A proxy that passes its own Host on: the participants' pages are still on the public name.
+        assert httpx.post(url + "api/participants", headers={"origin": "https://study.example.org"}).status_code == 201
+        assert httpx.post(url + "api/participants", headers={"origin": "https://other.example.org"}).status_code == 403
     finally:
         p.terminate()
         p.wait(timeout=30)
-    assert counts(tmp_path / "db.sqlite") == (1, 0)
+    assert counts(tmp_path / "db.sqlite") == (2, 0)
 
 
 def test_listening_on_every_interface_warns_and_prints_the_urls(tmp_path):

@@ -35,8 +35,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--db", default="subgoals.sqlite", help="the SQLite file (created if missing)")
     s.add_argument("--domain", choices=DOMAINS, default="fourrooms", help="what participants are asked about")
     s.add_argument("--map", default=None,
-                   help="four-rooms: a layout text file ('w' = wall; default the paper's map); "
-                        "pinball: simple | hard | medium | box | empty | a .cfg file (default simple)")
+                   help="four-rooms: a layout text file (a rectangular grid, 'w' or '#' = wall, space = free, the "
+                        "last free cell reachable from the first; default the paper's map); pinball: simple | hard | "
+                        "medium | box | empty | a map file in the pinball map format (default simple)")
     s.add_argument("--max-subgoals", type=int, default=5, help="most subgoals a participant may place (default 5)")
     s.add_argument("--min-subgoals", type=int, default=1,
                    help="fewest subgoals a submission needs (default 1; the paper asked for exactly 2)")

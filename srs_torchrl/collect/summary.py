@@ -122,8 +122,9 @@ def fourrooms_heatmap(task: FourRoomsTask, submissions: list[dict], path: str | 
     from matplotlib.patches import Rectangle
 
     for (r, c), label, color in ((data["start"], "S", "tab:red"), (data["goal"], "G", "tab:blue")):
-        ax.add_patch(Rectangle((c - 0.45, r - 0.45), 0.9, 0.9, fill=False, edgecolor=color, linewidth=2))
-        ax.text(c - 0.4, r - 0.4, label, ha="left", va="top", fontsize=5, fontweight="bold", color=color)
+        ax.add_patch(Rectangle((c - 0.45, r - 0.45), 0.9, 0.9, fill=False, edgecolor=color, linewidth=2.5))
+        ax.text(c - 0.5, r - 0.5, label, ha="left", va="top", fontsize=6, fontweight="bold", color="white",
+                bbox={"boxstyle": "square,pad=0.1", "facecolor": color, "edgecolor": "none"})
     ax.set(title=_title(submissions), xticks=[], yticks=[])
     fig.colorbar(im, ax=ax, fraction=0.046, label="times chosen")
     path = Path(path)

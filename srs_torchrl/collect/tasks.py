@@ -18,7 +18,8 @@ from pathlib import Path
 from srs_torchrl.envs.fourrooms import FOURROOMS_LAYOUT, parse_layout
 from srs_torchrl.envs.pinball_map import STANDARD_MAPS, PinballMap
 
-__all__ = ["DOMAINS", "FourRoomsTask", "PickPlaceTask", "PinballTask", "SubmissionError", "Task", "make_task"]
+__all__ = ["DOMAINS", "FourRoomsTask", "LongNumber", "PickPlaceTask", "PinballTask", "SubmissionError", "Task",
+           "json_kind", "limits_text", "make_task"]
 
 #: The domains a server can ask about.
 DOMAINS = ("fourrooms", "pinball", "pickplace")
