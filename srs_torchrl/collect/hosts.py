@@ -85,7 +85,7 @@ def served_hosts(bind_host: str, allowed: Iterable[str] = ()) -> list[str]:
         hosts = [*LOOPBACK_HOSTS, *network_addresses()]
     else:
         hosts = [bind_host]
-    return list(dict.fromkeys([*hosts, *(h.lower().strip("[]") for h in allowed)]))
+    return list(dict.fromkeys([*hosts, *(_hostname(h) for h in allowed)]))
 
 
 def _hostname(netloc: str) -> str:
@@ -122,8 +122,8 @@ class HostGuard:
 
     def __init__(self, app: ASGIApp, hosts: Iterable[str], allowed: Iterable[str] = ()):
         self.app = app
-        self.allowed = {h.lower().strip("[]") for h in allowed}
-        self.hosts = {h.lower().strip("[]") for h in hosts} | self.allowed
+        self.allowed = {_hostname(h) for h in allowed}  # a name given with a port counts without it
+        self.hosts = {_hostname(h) for h in hosts} | self.allowed
 
     async def _refuse(self, send: Send, detail: str) -> None:
         body = json.dumps({"detail": detail}).encode()
