@@ -90,7 +90,7 @@ def profile_breakdown(n_envs: int, seconds: float) -> dict:
     collector (``TransformedEnv.step_and_maybe_reset``: base env + StepCounter + SubgoalShaping
     + RewardSum + partial resets), the base env's ``_step`` and its ``physics_step``, the
     shaping transform, the policy (Fourier features + softmax actor, called by the collector),
-    the actor-critic update (``OnlineTrainer._update``: loss, backward, SGD) and the episode
+    the actor-critic update (``CollectorEngine._update``: loss, backward, SGD) and the episode
     log. "collector/trainer rest" is the iteration time not inside any of them (the
     Collector's own TensorDict work, the trainer's reshapes and bookkeeping).
     """

@@ -1,4 +1,4 @@
-"""OnlineTrainer: each run learns for exactly its episode budget, with the executed next action."""
+"""CollectorEngine: each run learns for exactly its episode budget, with the executed next action."""
 from __future__ import annotations
 
 import pytest
@@ -8,7 +8,7 @@ from hydra import compose, initialize_config_dir
 from srs_torchrl.config import register_configs
 from srs_torchrl.train import CONF_DIR
 from srs_torchrl.training.builders import build_experiment
-from srs_torchrl.training.online import OnlineTrainer
+from srs_torchrl.training.engines import CollectorEngine
 
 register_configs()
 
@@ -42,7 +42,7 @@ def test_each_run_learns_exactly_its_budget(steps_per_batch):
     n = x.env.batch_size.numel()
     spy = SpyLoss(x.loss, n)
     x.loss = spy
-    log = OnlineTrainer(x, cfg.episodes, cfg.steps_per_batch).run()
+    log = CollectorEngine(x, cfg.episodes, cfg.steps_per_batch).run()
     cols = log.columns()
     per_run_steps = torch.zeros(n, dtype=torch.long).index_add_(0, cols["run"], cols["steps"])
     assert torch.equal(torch.bincount(cols["run"], minlength=n), torch.full((n,), 3))
@@ -54,7 +54,7 @@ def test_next_action_is_the_executed_one():
     cfg, x = experiment("shaping=none", "runs=3", "episodes=2", "env.max_steps=1000")
     spy = SpyLoss(x.loss, 3)
     x.loss = spy
-    OnlineTrainer(x, cfg.episodes, 1).run()
+    CollectorEngine(x, cfg.episodes, 1).run()
     # consecutive batches: the a' of one transition is the action of the next (same episode)
     for prev, cur in zip(spy.batches, spy.batches[1:]):
         same_episode = ~prev["next", "terminated"].reshape(-1) & (prev["next", "observation"] == cur["observation"]).reshape(-1)

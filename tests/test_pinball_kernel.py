@@ -14,7 +14,8 @@ from hydra import compose, initialize_config_dir
 from tensordict import TensorDict
 
 from srs_torchrl.agents import ActorCriticLoss, FourierBasis, LinearHead, linear_critic, softmax_actor
-from srs_torchrl.agents.linear_actor_critic import linear_actor_critic_gradients
+from srs_torchrl.agents.fourier import fourier_features
+from srs_torchrl.agents.linear_actor_critic import LinearACRates, ac_update, linear_actor_critic_gradients, softmax_sample
 from srs_torchrl.config import register_configs
 from srs_torchrl.config_dir import CONF_DIR
 from srs_torchrl.training.builders import build_experiment
@@ -34,7 +35,7 @@ def config(tmp_path, *overrides):
 def features(basis: FourierBasis, state: torch.Tensor) -> np.ndarray:
     f, o = basis.num_features, basis.order
     out, scratch = np.empty(f), [np.empty(f) for _ in range(4)]
-    nk.fourier_features(state.double().numpy(), basis.low.numpy(), basis.scale.numpy(), o, out, *scratch,
+    fourier_features(state.double().numpy(), basis.low.numpy(), basis.scale.numpy(), o, out, *scratch,
                         np.empty(o + 1), np.empty(o + 1))
     return out
 
@@ -64,11 +65,11 @@ def test_the_sampler_draws_softmax_chi_square():
     p /= p.sum()
     u = torch.rand(200_000, generator=torch.Generator().manual_seed(1), dtype=torch.float64).numpy()
     tmp = np.empty(5)
-    counts = np.bincount([nk.softmax_sample(logits, x, tmp) for x in u], minlength=5)
+    counts = np.bincount([softmax_sample(logits, x, tmp) for x in u], minlength=5)
     expected = p * u.size
     chi2 = float(((counts - expected) ** 2 / expected).sum())
     assert chi2 < 18.47, (counts, expected)
-    assert nk.softmax_sample(logits, 0.0, tmp) == 0 and nk.softmax_sample(logits, 1.0 - 1e-16, tmp) == 4
+    assert softmax_sample(logits, 0.0, tmp) == 0 and softmax_sample(logits, 1.0 - 1e-16, tmp) == 4
 
 
 @pytest.mark.parametrize("variant,normalize,terminated", [("paper", False, False), ("paper", True, True),
@@ -93,8 +94,8 @@ def test_one_update_matches_the_closed_form_gradients_and_actor_critic_loss_with
     f, f2 = features(basis, s[0]), features(basis, s2[0])
     logits = f @ th
     col, col2 = (a, a2) if variant == "paper" else (0, 0)
-    td = nk.ac_update(th, wv, f, a, a2, logits, np.empty(n_a), float(f @ wv[:, col]), float(f2 @ wv[:, col2]), reward,
-                      terminated, gamma, lr_a, lr_c, variant == "paper", normalize)
+    td = ac_update(th, wv, f, a, a2, logits, np.empty(n_a), float(f @ wv[:, col]), float(f2 @ wv[:, col2]), reward,
+                   terminated, LinearACRates(gamma, lr_a, lr_c, variant == "paper", normalize))
     assert abs(td - ref["td_error"].item()) < 1e-12
     assert np.abs(th - (theta[0] - lr_a * ref["grad_actor"][0]).numpy()).max() < 1e-12
     assert np.abs(wv - (w[0] - lr_c * ref["grad_critic"][0]).numpy()).max() < 1e-12

@@ -15,6 +15,8 @@ import torch
 from hydra import compose, initialize_config_dir
 from scipy import stats
 
+from srs_torchrl.agents.qtable import gumbel_argmax
+from srs_torchrl.agents.sarsa_loss import softmax_mean_one
 from srs_torchrl.config import register_configs
 from srs_torchrl.config_dir import CONF_DIR
 from srs_torchrl.training.builders import build_experiment
@@ -43,14 +45,14 @@ def test_the_action_is_gumbel_max_of_the_logits():
     for temperature in (1.0, 0.01, 1e-7):
         want = gumbel_max(q / temperature, u.clone())
         noise = gumbel_noise(u.clone()).numpy()
-        got = [sarsa_numba.gumbel_argmax(q[i].numpy(), np.float32(temperature), noise[i]) for i in range(5000)]
+        got = [gumbel_argmax(q[i].numpy(), np.float32(temperature), noise[i]) for i in range(5000)]
         assert got == want.tolist()
 
 
 def test_the_expected_value_is_the_softmax_mean():
     q = torch.tensor([0.5, -0.2, 0.1, 0.3])
     want = (torch.softmax(q.double() / 0.3, -1) * q.double()).sum().item()
-    assert sarsa_numba.softmax_mean(q.numpy(), 0.3) == pytest.approx(want, rel=1e-12)
+    assert softmax_mean_one(q.numpy(), 0.3) == pytest.approx(want, rel=1e-12)
 
 
 def test_the_shaping_tables_follow_the_transform(tmp_path):
@@ -138,7 +140,7 @@ def test_a_non_finite_update_stops_before_it_is_applied(tmp_path):
     cfg = config(tmp_path, "runs=1", "episodes=5", "agent.lr=1e30", "shaping.eta=1e30")
     x = build_experiment(cfg)
     engine = FusedSARSAEngine(x, cfg.episodes, kernel="numba")
-    with pytest.raises(NonFiniteError, match=r"non-finite (td_error|Q value after the update) at step \d+ of run \d"):
+    with pytest.raises(NonFiniteError, match=r"non-finite (td_error|Q value after the update) \(\S+\) at step \d+ of run \d"):
         engine.run()
     assert bool(torch.isfinite(x.loss.qtable.table).all())  # the non-finite update was not written
     assert not math.isnan(engine.episode_log.data["shaped_return"].sum().item())

@@ -9,8 +9,9 @@ import torch
 from torch import nn
 
 from srs_torchrl.agents.fixed_order import fixed_order_sum
+from srs_torchrl.jit import njit
 
-__all__ = ["FourierBasis"]
+__all__ = ["FourierBasis", "fourier_features"]
 
 
 class FourierBasis(nn.Module):
@@ -86,3 +87,34 @@ class FourierBasis(nn.Module):
 
     def extra_repr(self) -> str:
         return f"state_dim={self.state_dim}, order={self.order}, num_features={self.num_features}"
+
+
+@njit
+def fourier_features(s, low, scale, order, out, re, im, re2, im2, pc, ps):  # pragma: no cover - compiled
+    """The numba twin of :class:`FourierBasis` for one state, float64: ``out[i] = cos(pi * c_i . s~)``, ``s~ = (s - low) * scale``, ``c_i`` in lexicographic order
+    (``FourierBasis``): the real part of ``prod_j exp(i pi c_ij s~_j)``, built one dim at a time."""
+    o1 = order + 1
+    d = s.shape[0]
+    re[0] = 1.0
+    im[0] = 0.0
+    size = 1
+    for j in range(d):
+        x = (s[j] - low[j]) * scale[j]
+        for k in range(o1):
+            pc[k] = math.cos(math.pi * k * x)
+            ps[k] = math.sin(math.pi * k * x)
+        if j == d - 1:
+            for i in range(size):
+                for k in range(o1):
+                    out[i * o1 + k] = re[i] * pc[k] - im[i] * ps[k]
+        else:
+            for i in range(size):
+                for k in range(o1):
+                    re2[i * o1 + k] = re[i] * pc[k] - im[i] * ps[k]
+                    im2[i * o1 + k] = re[i] * ps[k] + im[i] * pc[k]
+            for i in range(size * o1):
+                re[i] = re2[i]
+                im[i] = im2[i]
+        size *= o1
+    if d == 0:
+        out[0] = 1.0

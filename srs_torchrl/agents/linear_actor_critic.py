@@ -12,12 +12,17 @@ call :func:`linear_actor_critic_gradients`.
 """
 from __future__ import annotations
 
+import math
+from typing import NamedTuple
+
 import torch
 
 from srs_torchrl.agents.fixed_order import per_run_matmul, per_run_outer_sum
-from srs_torchrl.agents.sarsa_loss import td0_target
+from srs_torchrl.agents.sarsa_loss import td0_target, td0_target_one
+from srs_torchrl.jit import njit
 
-__all__ = ["linear_values", "linear_actor_critic_gradients", "PrecomputedGradient"]
+__all__ = ["linear_values", "linear_actor_critic_gradients", "PrecomputedGradient", "LinearACRates", "ac_update",
+           "softmax_sample", "softmax_weights"]
 
 
 def linear_values(features: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
@@ -108,3 +113,82 @@ class PrecomputedGradient(torch.autograd.Function):
     def backward(ctx, grad_output):
         (grad,) = ctx.saved_tensors
         return None, grad * grad_output, None
+
+
+class LinearACRates(NamedTuple):
+    """The numbers of the actor-critic update (from the domain's spec), for :func:`ac_update`."""
+
+    gamma: float
+    actor_lr: float
+    critic_lr: float
+    paper: bool  # variant == "paper": a Q(s, a) critic, the actor weighted by Q
+    normalize: bool  # normalize_step: the steps divided by ||phi(s)||_2
+
+
+@njit
+def softmax_weights(logits, out):  # pragma: no cover - compiled
+    """``out = exp(logits - max(logits))``; returns their sum (the softmax is ``out / sum``)."""
+    n = logits.shape[0]
+    mx = logits[0]
+    for b in range(1, n):
+        if logits[b] > mx:
+            mx = logits[b]
+    total = 0.0
+    for b in range(n):
+        out[b] = math.exp(logits[b] - mx)
+        total += out[b]
+    return total
+
+
+@njit
+def softmax_sample(logits, u, tmp):  # pragma: no cover - compiled
+    """An index drawn from ``softmax(logits)`` with the uniform ``u`` in [0, 1) (inverse CDF)."""
+    n = logits.shape[0]
+    threshold = u * softmax_weights(logits, tmp)
+    c = 0.0
+    for b in range(n):
+        c += tmp[b]
+        if threshold < c:
+            return b
+    return n - 1
+
+
+@njit
+def ac_update(th, wv, phi, a, a_prime, logits, pi, value, v_next, reward, terminated, rates):  # pragma: no cover
+    """One run's actor-critic step in place (the numba twin of :func:`linear_actor_critic_gradients`
+    and the SGD step on its output); returns the TD error. ``rates``: :class:`LinearACRates`.
+
+    ``logits`` are the actor's at ``s`` (before the step), ``pi`` is scratch, ``value`` the
+    critic's ``Q(s, a)`` (``V(s)``: advantage), ``v_next`` its value of ``s'`` (``Q(s', a')``)."""
+    n_f, n_a = th.shape
+    actor_lr, critic_lr, paper = rates.actor_lr, rates.critic_lr, rates.paper
+    td = td0_target_one(reward, v_next, terminated, rates.gamma) - value
+    k = 1.0
+    if rates.normalize:
+        sq = 0.0
+        for f in range(n_f):
+            sq += phi[f] * phi[f]
+        k = 1.0 / max(math.sqrt(sq), 2.2250738585072014e-308)
+    signal = value if paper else td
+    total = softmax_weights(logits, pi)
+    for b in range(n_a):  # pi becomes -lr * dloss/dlogits = lr k G (1[b = a] - pi_b)
+        pi[b] = actor_lr * k * signal * ((1.0 if b == a else 0.0) - pi[b] / total)
+    dq = critic_lr * k * td
+    col = a if paper else 0
+    if n_a == 5:  # pinball's actions: the coefficients in registers
+        c0, c1, c2, c3, c4 = pi[0], pi[1], pi[2], pi[3], pi[4]
+        for f in range(n_f):
+            x = phi[f]
+            th[f, 0] += x * c0
+            th[f, 1] += x * c1
+            th[f, 2] += x * c2
+            th[f, 3] += x * c3
+            th[f, 4] += x * c4
+            wv[f, col] += x * dq
+    else:
+        for f in range(n_f):
+            x = phi[f]
+            for b in range(n_a):
+                th[f, b] += x * pi[b]
+            wv[f, col] += x * dq
+    return td

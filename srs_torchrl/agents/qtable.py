@@ -6,7 +6,10 @@ from tensordict.nn import InteractionType, TensorDictModule, TensorDictSequentia
 from torch import nn
 from torchrl.modules import ProbabilisticActor
 
-__all__ = ["QTable", "BoltzmannLogits", "GumbelCategorical", "boltzmann_actor", "gumbel_max", "gumbel_noise"]
+from srs_torchrl.jit import njit
+
+__all__ = ["QTable", "BoltzmannLogits", "GumbelCategorical", "boltzmann_actor", "gumbel_argmax", "gumbel_max",
+           "gumbel_noise"]
 
 
 def gumbel_max(logits: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
@@ -20,6 +23,18 @@ def gumbel_max(logits: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         [1]
     """
     return (logits + gumbel_noise(u)).argmax(-1)
+
+
+@njit
+def gumbel_argmax(q, temperature, gumbel):  # pragma: no cover - compiled
+    """:func:`gumbel_max` for one run (its numba twin): ``argmax(q / temperature + gumbel)`` in
+    float32, the first of equals, given the noise ``gumbel_noise(u)`` that torch computed."""
+    best, best_j = q[0] / temperature + gumbel[0], 0
+    for j in range(1, q.shape[0]):
+        x = q[j] / temperature + gumbel[j]
+        if x > best:
+            best, best_j = x, j
+    return best_j
 
 
 def gumbel_noise(u: torch.Tensor) -> torch.Tensor:

@@ -1,8 +1,10 @@
 """``SARSALoss``: tabular SARSA as a TorchRL loss module."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
@@ -10,8 +12,9 @@ from torchrl.objectives import LossModule
 
 from srs_torchrl.agents.qtable import QTable
 from srs_torchrl.agents.td0 import TD0TargetMixin
+from srs_torchrl.jit import njit
 
-__all__ = ["SARSALoss", "SARSA_TARGETS", "td0_target"]
+__all__ = ["SARSALoss", "SARSA_TARGETS", "sgd_step_one", "softmax_mean_one", "td0_target", "td0_target_one"]
 
 #: ``sarsa``: Q(s', a') with a' the action executed next (true SARSA).
 #: ``expected``: sum_a' pi(a'|s') Q(s', a') (expected SARSA).
@@ -30,6 +33,42 @@ def td0_target(reward: torch.Tensor, next_value: torch.Tensor, terminated: torch
         tensor([1.5000])
     """
     return reward + gamma * torch.where(terminated, torch.zeros_like(next_value), next_value)
+
+
+@njit
+def td0_target_one(reward, next_value, terminated, gamma):  # pragma: no cover - compiled
+    """:func:`td0_target` for one transition (its numba twin), in the arguments' precision."""
+    if terminated:
+        return reward + gamma * np.float32(0.0)
+    return reward + gamma * next_value
+
+
+@njit
+def softmax_mean_one(q, temperature):  # pragma: no cover - compiled
+    """``sum_a softmax(q / temperature)_a q_a`` (:meth:`SARSALoss.next_value` of ``expected``,
+    its numba twin), in float64."""
+    n = q.shape[0]
+    top = q[0]
+    for j in range(1, n):
+        if q[j] > top:
+            top = q[j]
+    total, acc = 0.0, 0.0
+    for j in range(n):
+        w = math.exp((np.float64(q[j]) - top) / temperature)
+        total += w
+        acc += w * q[j]
+    return acc / total
+
+
+@njit
+def sgd_step_one(q, td, lr, fused):  # pragma: no cover - compiled
+    """The SGD step on :class:`SARSALoss` for one entry, ``q + lr * td`` in float32, rounded as
+    torch's ``q.add(td, alpha=lr)`` rounds on this CPU: once (``fused``, a fused multiply-add;
+    float64 holds ``lr * td`` exactly) or twice."""
+    lr32 = np.float32(lr)
+    if fused:
+        return np.float32(np.float64(q) + np.float64(lr32) * np.float64(td))
+    return q + lr32 * td
 
 
 class SARSALoss(TD0TargetMixin, LossModule):

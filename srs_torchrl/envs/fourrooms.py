@@ -10,7 +10,9 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-__all__ = ["FOURROOMS_LAYOUT", "FourRoomsEnv", "parse_layout", "fourrooms_move", "sutton_slip_draws"]
+from srs_torchrl.jit import njit
+
+__all__ = ["FOURROOMS_LAYOUT", "FourRoomsEnv", "parse_layout", "fourrooms_move", "fourrooms_move_one", "sutton_slip_draws"]
 
 #: The paper's 13 x 13 layout (``w`` = wall); free cells are numbered row-major from 0.
 FOURROOMS_LAYOUT = """\
@@ -107,6 +109,15 @@ def fourrooms_move(table: torch.Tensor, state: torch.Tensor, action: torch.Tenso
     executed = action
     if slip != 0.0:
         executed = torch.where(u < slip, (action + shift) % table.shape[1], action)
+    return table[state, executed]
+
+
+@njit
+def fourrooms_move_one(table, state, action, slip, u, shift):  # pragma: no cover - compiled
+    """:func:`fourrooms_move` for one run (its numba twin): ``u``, ``shift`` as scalars."""
+    executed = action
+    if slip > 0.0 and u < slip:
+        executed = (action + shift) % table.shape[1]
     return table[state, executed]
 
 

@@ -9,12 +9,14 @@ from __future__ import annotations
 import math
 import os
 
+import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from srs_torchrl.envs.pinball_map import STANDARD_MAPS, PinballMap
+from srs_torchrl.jit import njit
 
 __all__ = ["ACTION_EFFECTS", "PinballEnv", "REWARD_MODES", "BACKENDS"]
 
@@ -56,6 +58,22 @@ def pinball_reward(executed: torch.Tensor, reached: torch.Tensor, reward_mode: s
     else:
         penalty = torch.zeros(executed.shape, dtype=torch.float64, device=executed.device)
     return torch.where(reached, END_EPISODE, penalty).to(torch.float32)
+
+
+@njit
+def executed_action_one(action, noise, u, random):  # pragma: no cover - compiled
+    """:func:`executed_action` for one run (its numba twin)."""
+    return random if noise > 0.0 and u < noise else action
+
+
+@njit
+def pinball_reward_one(executed, reached, paper):  # pragma: no cover - compiled
+    """:func:`pinball_reward` for one run (its numba twin; ``paper``: ``reward_mode == "paper"``)."""
+    if reached:
+        return np.float32(END_EPISODE)
+    if paper:
+        return np.float32(STEP_PENALTY) if executed == ACC_NONE else np.float32(THRUST_PENALTY)
+    return np.float32(0.0)
 
 
 def _as_map(map) -> PinballMap:

@@ -3,10 +3,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["Achiever", "ExactAchiever", "RadiusAchiever", "BoxAchiever", "make_achiever"]
+from srs_torchrl.jit import njit
+
+__all__ = ["Achiever", "ExactAchiever", "RadiusAchiever", "BoxAchiever", "make_achiever", "radius_hit_one"]
 
 
 class Achiever(nn.Module):
@@ -128,3 +131,15 @@ def make_achiever(kind: str, radius=None, half_widths=None, indices=None) -> Ach
             raise ValueError("achiever 'box' needs half_widths")
         return BoxAchiever(half_widths, indices)
     raise ValueError(f"achiever={kind!r}: expected one of 'exact', 'radius', 'box'")
+
+
+@njit
+def radius_hit_one(obs, indices, centres, row, k, radius2, rrow):  # pragma: no cover - compiled
+    """:class:`RadiusAchiever` for one run and subgoal ``k`` (its numba twin): whether the
+    observed dims ``obs[indices]`` lie strictly within ``sqrt(radius2[rrow, k])`` of
+    ``centres[row, k]``, in float32."""
+    d2 = np.float32(0.0)
+    for q in range(indices.shape[0]):
+        diff = np.float32(obs[indices[q]]) - centres[row, k, q]
+        d2 += diff * diff
+    return d2 < radius2[rrow, k]

@@ -5,10 +5,14 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["Potential", "CounterPotential", "NaivePotential", "NaiveTransitionPotential", "NAIVE_VARIANTS"]
+from srs_torchrl.jit import njit
+
+__all__ = ["Potential", "CounterPotential", "NaivePotential", "NaiveTransitionPotential", "NAIVE_VARIANTS", "POTENTIAL_KINDS",
+           "potential_one"]
 
 #: ``paper``: NRS as the paper defines it, Phi(s) = eta on subgoal states. ``authors``: the
 #: authors' ``shaper`` library (``NaiveSRS``), Phi = eta on the step a new subgoal is achieved.
@@ -108,3 +112,20 @@ class NaiveTransitionPotential(Potential):
 
     def bounds(self, reward_range, gamma):
         return 0.0, self.eta
+
+
+#: The fixed potentials' codes for :func:`potential_one`, by class name.
+POTENTIAL_KINDS = {"CounterPotential": 0, "NaivePotential": 1, "NaiveTransitionPotential": 2}
+
+
+@njit
+def potential_one(kind, eta, count, on_subgoal, advanced):  # pragma: no cover - compiled
+    """``Phi`` of one run for a fixed potential (:data:`POTENTIAL_KINDS`): the numba twin of the
+    ``forward`` of :class:`CounterPotential` (0), :class:`NaivePotential` (1) and
+    :class:`NaiveTransitionPotential` (2), in float32."""
+    f32 = np.float32
+    if kind == 0:
+        return f32(eta * f32(count))
+    if kind == 1:
+        return f32(eta * (f32(1.0) if on_subgoal else f32(0.0)))
+    return f32(eta * (f32(1.0) if advanced else f32(0.0)))

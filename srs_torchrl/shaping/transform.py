@@ -1,6 +1,7 @@
 """``SubgoalShaping``: subgoal-based potential shaping as a TorchRL transform."""
 from __future__ import annotations
 
+import numpy as np
 import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
@@ -11,8 +12,10 @@ from srs_torchrl.shaping.achievers import Achiever, ExactAchiever
 from srs_torchrl.shaping.learned_potential import LearnedPotential
 from srs_torchrl.shaping.potentials import CounterPotential, Potential
 from srs_torchrl.shaping.series import SubgoalSeries
+from srs_torchrl.jit import njit
 
-__all__ = ["SubgoalShaping", "TERMINAL_POTENTIALS", "advance_subgoals", "shaping_term"]
+__all__ = ["SubgoalShaping", "TERMINAL_POTENTIALS", "advance_subgoals", "advance_one", "may_count_one", "lookup_step_one",
+           "shaping_term", "shaping_term_one"]
 
 #: ``zero``: Phi(terminal) = 0 (Grzes 2017; policy invariant in episodic tasks).
 #: ``authors``: never zeroed, as in the paper authors' code.
@@ -88,6 +91,47 @@ def shaping_term(phi: torch.Tensor, phi_next: torch.Tensor, terminated: torch.Te
     if terminal_potential == "zero":
         phi_next = torch.where(terminated, torch.zeros_like(phi_next), phi_next)
     return gamma * phi_next - phi
+
+
+@njit
+def shaping_term_one(phi, phi_next, terminated, gamma, zero_terminal):  # pragma: no cover - compiled
+    """:func:`shaping_term` for one run, in float32 (its numba twin; ``zero_terminal``: ``"zero"``)."""
+    end = np.float32(0.0) if (zero_terminal and terminated) else phi_next
+    return np.float32(np.float32(gamma) * end - phi)
+
+
+@njit
+def may_count_one(node, k, partial, requires, successors, qrow, srow):  # pragma: no cover - compiled
+    """Whether subgoal ``k``, achieved, counts from abstract state ``node`` (the rule of
+    :func:`advance_subgoals` for one run and subgoal: a partial order's bitmasks ``requires[qrow]``
+    or a path's ``successors[srow]``)."""
+    if partial:
+        bit = np.int64(1) << k
+        return (node & bit) == 0 and (node & requires[qrow, k]) == requires[qrow, k]
+    return successors[srow, node, k + 1]
+
+
+@njit
+def advance_one(node, count, first, partial):  # pragma: no cover - compiled
+    """The new ``(node, count)`` of :func:`advance_subgoals` for one run, given the lowest subgoal
+    that counts (``first``; -1 for none)."""
+    if first < 0:
+        return node, count
+    return ((node | (np.int64(1) << first)) if partial else np.int64(first + 1)), count + 1
+
+
+@njit
+def lookup_step_one(tables, row, node, count, obs):  # pragma: no cover - compiled
+    """The bookkeeping of one step of one run from :meth:`SubgoalShaping.lookup_tables` (a
+    ``LookupTables`` of numpy arrays): ``(new_node, new_count, Phi', ok)``, ``ok`` False where
+    the count would pass the table (a cyclic series: cannot happen on the acyclic ones)."""
+    new_node = tables.new_node[row, node, obs]
+    advanced = tables.advanced[row, node, obs]
+    new_count = count + (1 if advanced else 0)
+    if new_count > tables.potential.shape[0] - 1:
+        return new_node, new_count, np.float32(0.0), False
+    phi = tables.potential[new_count, new_node, 1 if tables.on_subgoal[row, obs] else 0, 1 if advanced else 0]
+    return new_node, new_count, phi, True
 
 
 class SubgoalShaping(Transform):

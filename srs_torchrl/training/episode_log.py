@@ -3,10 +3,14 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
+from typing import NamedTuple
 
+import numpy as np
 import torch
 
-__all__ = ["EpisodeLog", "EPISODE_COLUMNS"]
+from srs_torchrl.jit import njit
+
+__all__ = ["EpisodeLog", "EPISODE_COLUMNS", "EpisodeArrays", "write_episode"]
 
 EPISODE_COLUMNS = ("run", "series", "episode", "steps", "terminated", "env_return", "shaped_return", "subgoals")
 
@@ -99,6 +103,12 @@ class EpisodeLog:
             for row in zip(*lists):
                 w.writerow([f"{v:.6g}" if isinstance(v, float) else v for v in row])
 
+    def arrays(self) -> EpisodeArrays:
+        """The columns and ``filled`` as numpy views, for :func:`write_episode` (CPU)."""
+        d = self.data
+        return EpisodeArrays(d["steps"].numpy(), d["terminated"].numpy(), d["env_return"].numpy(),
+                             d["shaped_return"].numpy(), d["subgoals"].numpy(), self.filled.numpy())
+
     # -- checkpoints -----------------------------------------------------------------------------
     def state_dict(self) -> dict:
         return {"filled": self.filled.clone(), **{k: v.clone() for k, v in self.data.items()}}
@@ -109,3 +119,26 @@ class EpisodeLog:
         self.filled.copy_(state["filled"])
         for k in self.data:
             self.data[k].copy_(state[k])
+
+
+class EpisodeArrays(NamedTuple):
+    """An :class:`EpisodeLog`'s columns and ``filled`` as numpy views (what a compiled kernel writes)."""
+
+    steps: np.ndarray
+    terminated: np.ndarray
+    env_return: np.ndarray
+    shaped_return: np.ndarray
+    subgoals: np.ndarray
+    filled: np.ndarray
+
+
+@njit
+def write_episode(log, run, col, steps, terminated, env_ret, shaped_ret, subgoals):  # pragma: no cover - compiled
+    """The numba twin of :meth:`EpisodeLog.add` for one episode: episode ``col + 1`` of env ``run``
+    into :class:`EpisodeArrays` ``log``, and the run's count of rows."""
+    log.steps[run, col] = steps
+    log.terminated[run, col] = 1 if terminated else 0
+    log.env_return[run, col] = env_ret
+    log.shaped_return[run, col] = shaped_ret
+    log.subgoals[run, col] = subgoals
+    log.filled[run] = col + 1

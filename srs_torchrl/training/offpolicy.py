@@ -169,7 +169,9 @@ class EpochLog:
 
 
 @dataclass
-class TrainStats:
+class EpochStats:
+    """Counters of an epoch-budget job (the on-policy engines' are ``engines.base.EpisodeStats``)."""
+
     env_steps: int = 0  # all envs together, test episodes included
     train_env_steps: int = 0
     gradient_steps: int = 0
@@ -203,7 +205,7 @@ class OffPolicyTrainer:
         self.logger, self.progress = logger, progress
         self.n_envs = experiment.env.batch_size.numel()
         self.epoch_log = EpochLog(experiment.series_labels.cpu())
-        self.stats = TrainStats()
+        self.stats = EpochStats()
         shaping = experiment.shaping
         self.recompute = shaping is not None and not shaping.potential.stationary
         self._epoch = 0  # the epoch whose test episodes run (their env seeds)
@@ -352,7 +354,7 @@ class OffPolicyTrainer:
         self.epoch_log.extra_columns = list(state["epoch_log"]["extra_columns"])
         saved = dict(state["stats"])
         self._wall_before = saved.pop("wall_s")
-        self.stats = TrainStats(**saved)
+        self.stats = EpochStats(**saved)
         torch.set_rng_state(state["torch_rng"])  # last: building the collector may have drawn from it
         epoch, cycles_done = state["position"]
         return epoch, cycles_done, state["sums"], list(state["losses"])

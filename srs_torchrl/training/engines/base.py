@@ -10,11 +10,13 @@ import torch
 from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError, catch_sigint
 from srs_torchrl.training.episode_log import EpisodeLog
 
-__all__ = ["OnPolicyEngine", "TrainStats", "check_finite", "check_parameters_finite"]
+__all__ = ["OnPolicyEngine", "EpisodeStats", "check_finite", "check_parameters_finite", "first_nonfinite"]
 
 
 @dataclass
-class TrainStats:
+class EpisodeStats:
+    """Counters of an episode-budget job (the off-policy trainer's are ``offpolicy.EpochStats``)."""
+
     env_steps: int = 0       # env steps of learning runs (a finished run's steps no longer count)
     iterations: int = 0      # batched steps (collector: batches)
     wall_s: float = 0.0
@@ -23,15 +25,28 @@ class TrainStats:
     extra: dict = field(default_factory=dict)
 
 
-def check_finite(name: str, value: torch.Tensor, runs: torch.Tensor, step: int) -> None:
-    """Raises :class:`NonFiniteError` naming the first run whose ``value`` is NaN or infinite.
+def first_nonfinite(checks, runs: torch.Tensor, first_step: int) -> None:
+    """Raises :class:`NonFiniteError` naming the first non-finite value *in time*: the earliest
+    step, then the lowest run, then the first of ``checks`` (the order they are computed in).
 
-    ``value`` is ``[m, ...]`` over the runs ``runs`` ``[m]`` (their env indices)."""
-    bad = ~torch.isfinite(value)
-    if bool(bad.any()):
-        i = int(torch.nonzero(bad.reshape(bad.shape[0], -1).any(-1))[0])
-        raise NonFiniteError(f"non-finite {name} ({value.reshape(value.shape[0], -1)[i][0].item()}) at step "
-                             f"{step} of run {int(runs[i])}")
+    ``checks`` are ``(name, value [m, T, ...])`` over the runs ``runs`` ``[m]`` (their env
+    indices) and ``T`` consecutive steps, the first of which is the runs' 1-based env step
+    ``first_step``; the numba kernels report the same failure (:mod:`.kernel_out`)."""
+    flags = [~torch.isfinite(v.reshape(v.shape[0], v.shape[1], -1)) for _, v in checks]
+    bad = torch.stack([f.any(-1) for f in flags]).any(0)  # [m, T]
+    if not bool(bad.any()):
+        return
+    t = int(torch.nonzero(bad.any(0))[0])
+    i = int(torch.nonzero(bad[:, t])[0])
+    for (name, value), flag in zip(checks, flags):
+        if bool(flag[i, t].any()):
+            v = value.reshape(value.shape[0], value.shape[1], -1)[i, t][flag[i, t]][0].item()
+            raise NonFiniteError(f"non-finite {name} ({v}) at step {first_step + t} of run {int(runs[i])}")
+
+
+def check_finite(checks, runs: torch.Tensor, step: int) -> None:
+    """:func:`first_nonfinite` for one step: ``checks`` are ``(name, value [m, ...])``."""
+    first_nonfinite([(name, v.reshape(v.shape[0], 1, -1)) for name, v in checks], runs, step)
 
 
 def check_parameters_finite(module: torch.nn.Module, when: str) -> None:
@@ -77,7 +92,7 @@ class OnPolicyEngine:
         self.progress = progress
         self.n_envs = experiment.env.batch_size.numel()
         self.episode_log = EpisodeLog(experiment.series_labels, self.episodes)
-        self.stats = TrainStats()
+        self.stats = EpisodeStats()
         self._bar = None
         self._logged_filled = torch.zeros(self.n_envs, dtype=torch.long)
 

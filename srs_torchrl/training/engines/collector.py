@@ -7,7 +7,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.collectors import Collector
 
 from srs_torchrl.training.checkpoint import env_generators
-from srs_torchrl.training.engines.base import OnPolicyEngine, check_finite
+from srs_torchrl.training.engines.base import OnPolicyEngine, first_nonfinite
 
 __all__ = ["CollectorEngine", "collector_carrier"]
 
@@ -122,6 +122,9 @@ class CollectorEngine(OnPolicyEngine):
             "learn": learn,
         }
         pending = self.pending
+        # The 1-based env step of the first transition learned now: batch b holds steps b k + 1 ...
+        # b k + k, and its last one waits for the next batch.
+        first_step = self.stats.iterations * k + (0 if pending is not None else 1)
         if pending is None:
             steps = {key: v[:, :-1] for key, v in cur.items()}
             next_action = cur["action"][:, 1:]
@@ -130,7 +133,7 @@ class CollectorEngine(OnPolicyEngine):
             next_action = cur["action"]
         self.pending = {key: v[:, -1:].clone() for key, v in cur.items()}
         if steps["action"].shape[1] > 0:
-            self._update(steps, next_action)
+            self._update(steps, next_action, first_step)
         self._log_episodes(nxt, done, ep_idx, learn)
         self.episodes_done += done.long().sum(-1)
         self.stats.env_steps += int(learn.sum())
@@ -142,15 +145,14 @@ class CollectorEngine(OnPolicyEngine):
                 # that draw is taken (and dropped) here, so the fresh a' of a truncated last
                 # transition comes from the same place in the stream as in the fused engine.
                 self._fresh_actions(self.pending["next_observation"][:, -1])
-                self._update(self.pending, self.pending["action"])
+                self._update(self.pending, self.pending["action"], (self.stats.iterations + 1) * k)
             return True
         return False
 
-    def _update(self, steps: dict, next_action: torch.Tensor) -> None:
+    def _update(self, steps: dict, next_action: torch.Tensor, first_step: int) -> None:
         learn = steps["learn"]
-        step0 = self.stats.iterations * self.k
         runs = torch.arange(self.n_envs)
-        check_finite("reward", torch.where(learn, steps["reward"], 0.0), runs, step0)
+        reward = torch.where(learn, steps["reward"], 0.0)
         truncated = steps["truncated"] & learn
         next_action = next_action.clone()
         for t in range(truncated.shape[1]):
@@ -172,14 +174,18 @@ class CollectorEngine(OnPolicyEngine):
             batch_size=shape,
         )
         out = self.x.loss(td)
-        check_finite("td_error", out["td_error"].reshape(shape), runs, step0)  # before the step
+        # Before the step: the first non-finite reward or TD error in time (as the fused engines).
+        first_nonfinite([("reward", reward), ("td_error", torch.where(learn, out["td_error"].reshape(shape), 0.0))], runs,
+                        first_step)
         self.x.optimizer.zero_grad(set_to_none=True)
         sum(v for key, v in out.items() if key.startswith("loss_")).backward()
         self.x.optimizer.step()
         # The step itself may overflow (a finite TD error times a large lr): watch the weights too.
+        last_step = first_step + shape[1] - 1
         for group in self.x.optimizer.param_groups:
             for p in group["params"]:
-                check_finite("learner parameter after the update", p.detach(), runs, step0)
+                first_nonfinite([("learner parameter after the update", p.detach().reshape(p.shape[0], 1, -1))],
+                                runs, last_step)
         self._observe_td(out["td_error"].reshape(shape)[learn])
 
     def _log_episodes(self, nxt, done, ep_idx, learn) -> None:

@@ -3,12 +3,15 @@ per-env tensors for those runs, episode ends (log, reset) and dropping finished 
 from __future__ import annotations
 
 import torch
-from torchrl.envs import StepCounter
+from torchrl.envs import RewardSum, StepCounter
 
 from srs_torchrl.shaping.transform import SubgoalShaping, advance_subgoals, shaping_term
 from srs_torchrl.training.engines.base import OnPolicyEngine
+from srs_torchrl.training.engines.kernel_out import (
+    OUT_BATCHED, OUT_EPISODES, OUT_STEPS, OUT_TD_SUM, raise_failure,
+)
 
-__all__ = ["FusedEngine", "env_transform"]
+__all__ = ["FusedEngine", "common_unsupported", "env_transform"]
 
 
 def env_transform(env, kind):
@@ -16,6 +19,19 @@ def env_transform(env, kind):
     for t in getattr(env, "transform", []):
         if isinstance(t, kind):
             return t
+    return None
+
+
+def common_unsupported(experiment) -> str | None:
+    """What no fused engine implements (None if the env's transforms are the standard ones)."""
+    env = experiment.env
+    if env_transform(env, RewardSum) is None:
+        return "an env without RewardSum (the episode returns)"
+    shaping = env_transform(env, SubgoalShaping)
+    if shaping is not None and not shaping.potential.stationary:
+        return "a learned potential (the fused engines implement the fixed potentials)"
+    if type(experiment.optimizer) is not torch.optim.SGD:
+        return "an optimizer other than plain SGD"
     return None
 
 
@@ -140,11 +156,35 @@ class FusedEngine(OnPolicyEngine):
             return False
         if not bool(keep.any()):
             return True
+        self.keep_runs(keep)
+        return False
+
+    def _after_block(self, out, names: dict) -> bool:
+        """The bookkeeping after a numba kernel's block (its ``out``, :mod:`.kernel_out`): stats,
+        progress, the NaN stop, finished runs leaving the batch; True when no run is left."""
+        steps = int(out[OUT_STEPS])
+        self.stats.env_steps += steps
+        if self.logger is not None:
+            self.stats.td_error_sum += float(out[OUT_TD_SUM])
+            self.stats.td_error_count += steps
+        self._episodes_ended(int(out[OUT_EPISODES]))
+        raise_failure(out, names, self.idx, self.stats.iterations)
+        self.stats.iterations += max(int(out[OUT_BATCHED]), 1) - 1  # batched steps (the loop adds the last one)
+        keep = self.episodes_done < self.episodes
+        if bool(keep.all()):
+            return False
+        if not bool(keep.any()):
+            return True
+        self.keep_runs(keep)
+        return False
+
+    def keep_runs(self, keep: torch.Tensor) -> None:
+        """Drops the runs of the batch where ``keep`` is False: every loop tensor of ``STATE``
+        (the one place rows leave the batch), then the shaping's per-run rows."""
         for k in self.STATE:
-            setattr(self, k, getattr(self, k)[keep])
+            setattr(self, k, getattr(self, k)[keep].contiguous())
         if self.shaping is not None:
             self._rows()
-        return False
 
     def continue_episodes(self, steps, ep_ret, ep_env_ret, node, count, phi_next) -> None:
         self.node, self.count, self.phi = node, count, phi_next

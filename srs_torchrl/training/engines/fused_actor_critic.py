@@ -16,13 +16,14 @@ import numpy as np
 import torch
 
 from srs_torchrl.agents.actor_critic_loss import ActorCriticLoss
-from srs_torchrl.agents.linear_actor_critic import linear_actor_critic_gradients, linear_values
+from srs_torchrl.agents.fourier import fourier_features
+from srs_torchrl.agents.linear_actor_critic import LinearACRates, linear_actor_critic_gradients, linear_values
 from srs_torchrl.agents.qtable import gumbel_max
 from srs_torchrl.envs.pinball import PinballEnv, executed_action, pinball_reward
-from srs_torchrl.training.checkpoint import NonFiniteError
+from srs_torchrl.shaping.potentials import POTENTIAL_KINDS
 from srs_torchrl.training.engines.base import check_finite
-from srs_torchrl.training.engines.fused import FusedEngine
-from srs_torchrl.training.engines.fused_sarsa import common_unsupported
+from srs_torchrl.training.engines.fused import FusedEngine, common_unsupported
+from srs_torchrl.training.engines.kernel_out import OUT_SIZE
 
 __all__ = ["FusedActorCriticEngine", "ac_fused_unsupported"]
 
@@ -150,9 +151,8 @@ class FusedActorCriticEngine(FusedEngine):
         td = g["td_error"].squeeze(1)
         logits = g["logits"].squeeze(1)
         if not bool((torch.isfinite(shaped) & torch.isfinite(td) & torch.isfinite(logits).all(-1)).all()):
-            check_finite("reward", shaped, idx, self.stats.iterations)
-            check_finite("td_error", td, idx, self.stats.iterations)
-            check_finite("actor logits", logits, idx, self.stats.iterations)  # the actor's weights are not finite
+            # (non-finite logits: the actor's weights are not finite)
+            check_finite([("reward", shaped), ("td_error", td), ("actor logits", logits)], idx, self.stats.iterations + 1)
         # The SGD step on ActorCriticLoss: p - lr * grad (in place while every run is in the batch).
         if theta.shape[0] == self.n_envs:
             self.theta.data.add_(g["grad_actor"], alpha=-self.actor_lr)
@@ -171,15 +171,17 @@ class FusedActorCriticEngine(FusedEngine):
 
     # -- kernel=numba ---------------------------------------------------------------------------
     def _numba_setup(self) -> None:
-        """The constant arrays of the numba kernel: map, shaping tables, basis, learner."""
+        """The constant arrays of the numba kernel: physics, shaping tables, basis, learner."""
         from srs_torchrl.envs.pinball import ACTION_EFFECTS
         from srs_torchrl.envs.pinball_numba import PinballKernel
         from srs_torchrl.training.engines import pinball_ac_numba as nk
 
         base, sh, basis = self.base, self.shaping, self.basis
         phys = base.kernel if base.kernel is not None else PinballKernel(base.map, ACTION_EFFECTS)
-        self._phys = (phys.effects, phys.bbox, phys.edges, phys.n_edges, phys.r, phys.target[0], phys.target[1],
-                      phys.target_radius, base.reward_mode == "paper")
+        self._phys = nk.PinballPhysics(phys.effects, phys.bbox, phys.edges, phys.n_edges, phys.r, phys.target[0],
+                                       phys.target[1], phys.target_radius, base.reward_mode == "paper",
+                                       float(base.noise), 0 if self.max_steps is None else int(self.max_steps))
+        node0 = count0 = phi0 = None  # the reset state's history: set by _start_numba
         if sh is not None:
             centres = sh.centres.detach().cpu().contiguous()
             k = centres.shape[1]
@@ -189,88 +191,74 @@ class FusedActorCriticEngine(FusedEngine):
             idx = sh.achiever.indices if sh.achiever.indices is not None else list(range(base.state.shape[-1]))
             partial = sh.requires is not None
             requires = sh.requires.cpu().contiguous() if partial else torch.zeros(1, 1, dtype=torch.int64)
-            self._shape_args = (True, centres.numpy(), radius2.numpy(), sh.valid.cpu().contiguous().numpy(),
-                                sh.successors.cpu().contiguous().numpy(), requires.numpy(), partial,
-                                np.asarray(idx, dtype=np.int64), nk.POTENTIAL_KINDS[type(sh.potential).__name__],
-                                float(sh.potential.eta), float(sh.gamma), sh.terminal_potential == "zero")
+            self._shaping = nk.RadiusShaping(
+                True, centres.numpy(), radius2.numpy(), sh.valid.cpu().contiguous().numpy(),
+                sh.successors.cpu().contiguous().numpy(), requires.numpy(), partial, np.asarray(idx, dtype=np.int64),
+                POTENTIAL_KINDS[type(sh.potential).__name__], float(sh.potential.eta), float(sh.gamma),
+                sh.terminal_potential == "zero", node0, count0, phi0)
         else:
             z = np.zeros((1, 1))
-            self._shape_args = (False, z.astype(np.float32)[:, :, None], z.astype(np.float32), z.astype(np.bool_),
-                                np.zeros((1, 1, 1), np.bool_), z.astype(np.int64), False, np.zeros(1, np.int64), 0,
-                                0.0, 0.0, True)
+            self._shaping = nk.RadiusShaping(
+                False, z.astype(np.float32)[:, :, None], z.astype(np.float32), z.astype(np.bool_),
+                np.zeros((1, 1, 1), np.bool_), z.astype(np.int64), False, np.zeros(1, np.int64), 0, 0.0, 0.0, True,
+                node0, count0, phi0)
         self._basis_args = (basis.low.double().cpu().numpy().copy(), basis.scale.double().cpu().numpy().copy(),
                             int(basis.order))
-        self._learner_args = (float(self.loss.gamma), self.actor_lr, self.critic_lr, self.loss.variant == "paper",
-                              bool(self.loss.normalize_step))
+        self._rates = LinearACRates(float(self.loss.gamma), self.actor_lr, self.critic_lr, self.loss.variant == "paper",
+                                    bool(self.loss.normalize_step))
 
     def _numba_features(self, state: np.ndarray) -> np.ndarray:
-        from srs_torchrl.training.engines.pinball_ac_numba import fourier_features
-
-        f = self.basis.num_features
-        out, scratch = np.empty(f), [np.empty(f) for _ in range(4)]
-        fourier_features(np.ascontiguousarray(state, dtype=np.float64), *self._basis_args, out, *scratch,
-                         np.empty(self.basis.order + 1), np.empty(self.basis.order + 1))
+        f, o1 = self.basis.num_features, self.basis.order + 1
+        out = np.empty(f)
+        fourier_features(np.ascontiguousarray(state, dtype=np.float64), *self._basis_args, out,
+                         *(np.empty(f) for _ in range(4)), np.empty(o1), np.empty(o1))
         return out
 
     def _start_numba(self, fresh: bool) -> None:
-        from srs_torchrl.training.engines.pinball_ac_numba import start_actions
+        from srs_torchrl.training.engines import pinball_ac_numba as nk
 
         n = self.n_envs
         self.s = self.start_state.expand(n, 4).clone()
         self.start_features = self._numba_features(self.start_state.numpy())
+        self._basis = nk.FourierStart(*self._basis_args, self.start_state.numpy(), self.start_features)
+        self._shaping = self._shaping._replace(**dict(zip(("node0", "count0", "phi0"),
+                                                          (t.numpy() for t in self._initial_rows()))))
         self.features = torch.from_numpy(np.tile(self.start_features, (n, 1)))  # float64 [n, F]
         self.a = torch.zeros(n, dtype=torch.long)
         if fresh:  # a_0 at the reset state, one uniform per run
             u = torch.rand(n, dtype=torch.float64)
-            start_actions(self.idx.numpy(), self.theta.detach().numpy(), self.features.numpy(), u.numpy(),
-                          self.a.numpy(), np.empty(self.base.n_actions))
+            nk.start_actions(self.idx.numpy(), self.theta.detach().numpy(), self.features.numpy(), u.numpy(),
+                             self.a.numpy(), np.empty(self.base.n_actions))
 
-    def _iterate_numba(self) -> bool:
-        from srs_torchrl.training.engines.pinball_ac_numba import ERROR_NAMES, ac_block, block_steps
+    def numba_loop(self):
+        """The loop state as the kernel's :class:`~.pinball_ac_numba.ACLoop` (numpy views)."""
+        from srs_torchrl.training.engines.pinball_ac_numba import ACLoop
+
+        return ACLoop(self.idx.numpy(), self.theta.detach().numpy(), self.w.detach().numpy(), self.s.numpy(),
+                      self.a.numpy(), self.features.numpy(), self.node.numpy(), self.count.numpy(), self.phi.numpy(),
+                      self.steps.numpy(), self.ep_ret.numpy(), self.ep_env_ret.numpy(), self.episodes_done.numpy())
+
+    def numba_draws(self, k: int):
+        """A block's random numbers, drawn with torch (the checkpointed RNG states): the action
+        noise from the env's generator, the two policy draws of each step from the global one."""
+        from srs_torchrl.training.engines.pinball_ac_numba import ACDraws
 
         base, m = self.base, self.idx.shape[0]
-        k = block_steps(m)
-        # The block's random numbers, drawn with torch (the checkpointed RNG states): the action
-        # noise from the env's generator, the two policy draws of each step from the global one.
         if base.noise > 0.0:
             u_noise = torch.rand((m, k), generator=base.rng, dtype=torch.float64).numpy()
             random_action = torch.randint(0, base.n_actions, (m, k), generator=base.rng).numpy()
         else:
             u_noise, random_action = np.zeros((m, 0)), np.zeros((m, 0), dtype=np.int64)
-        u_policy = torch.rand((m, k, 2), dtype=torch.float64).numpy()
-        log = self.episode_log
-        out = np.zeros(8)
-        max_steps = 0 if self.max_steps is None else int(self.max_steps)
-        ac_block(k, self.episodes, self.idx.numpy(), self.theta.detach().numpy(), self.w.detach().numpy(),
-                 self.s.numpy(), self.a.numpy(), self.features.numpy(), self.node.numpy(), self.count.numpy(),
-                 self.phi.numpy(), self.steps.numpy(), self.ep_ret.numpy(), self.ep_env_ret.numpy(),
-                 self.episodes_done.numpy(), float(base.noise), u_noise, random_action, u_policy,
-                 *self._phys, max_steps, *self._shape_args,
-                 *(t.numpy() for t in self._initial_rows()),
-                 *self._basis_args, self.start_state.numpy(), self.start_features, *self._learner_args,
-                 log.data["steps"].numpy(), log.data["terminated"].numpy(), log.data["env_return"].numpy(),
-                 log.data["shaped_return"].numpy(), log.data["subgoals"].numpy(), log.filled.numpy(), out)
-        steps = int(out[0])
-        self.stats.env_steps += steps
-        self.stats.iterations += max(int(out[7]), 1) - 1  # batched steps (the loop adds the last one)
-        if self.logger is not None:
-            self.stats.td_error_sum += float(out[2])
-            self.stats.td_error_count += steps
-        self._episodes_ended(int(out[1]))
-        if out[3] != 0.0:
-            run, pos = int(out[4]), int(out[6])
-            step = int(log.data["steps"][run, : int(log.filled[run])].sum()) + int(self.steps[pos])
-            raise NonFiniteError(f"non-finite {ERROR_NAMES[int(out[3])]} ({out[5]}) at step {step} of run {run}")
-        keep = self.episodes_done < self.episodes
-        if bool(keep.all()):
-            return False
-        if not bool(keep.any()):
-            return True
-        for name in self.STATE:
-            setattr(self, name, getattr(self, name)[keep].contiguous())
-        if self.shaping is not None:
-            self._rows()
-        return False
+        return ACDraws(u_noise, random_action, torch.rand((m, k, 2), dtype=torch.float64).numpy())
+
+    def _iterate_numba(self) -> bool:
+        from srs_torchrl.training.engines.pinball_ac_numba import ERROR_NAMES, ac_block, block_steps
+
+        k = block_steps(self.idx.shape[0])
+        out = np.zeros(OUT_SIZE)
+        ac_block(k, self.episodes, self.numba_loop(), self.numba_draws(k), self._phys, self._shaping, self._basis,
+                 self._rates, self.episode_log.arrays(), out)
+        return self._after_block(out, ERROR_NAMES)
 
     def _initial_rows(self):
         """Per env (all ``n``): node, count and Phi of the reset state's history."""

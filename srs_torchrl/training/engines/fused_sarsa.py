@@ -13,31 +13,16 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from torchrl.envs import RewardSum
 
 from srs_torchrl.agents.qtable import BoltzmannLogits, gumbel_max, gumbel_noise
 from srs_torchrl.agents.sarsa_loss import td0_target
 from srs_torchrl.envs.fourrooms import FourRoomsEnv, fourrooms_move
-from srs_torchrl.shaping.transform import SubgoalShaping
-from srs_torchrl.training.checkpoint import NonFiniteError
 from srs_torchrl.training.engines import sarsa_numba
 from srs_torchrl.training.engines.base import check_finite
-from srs_torchrl.training.engines.fused import FusedEngine, env_transform
+from srs_torchrl.training.engines.fused import FusedEngine, common_unsupported
+from srs_torchrl.training.engines.kernel_out import OUT_ERROR, OUT_SIZE, OUT_SLOT
 
-__all__ = ["FusedSARSAEngine", "fused_unsupported", "common_unsupported"]
-
-
-def common_unsupported(experiment) -> str | None:
-    """What no fused engine implements (None if the env's transforms are the standard ones)."""
-    env = experiment.env
-    if env_transform(env, RewardSum) is None:
-        return "an env without RewardSum (the episode returns)"
-    shaping = env_transform(env, SubgoalShaping)
-    if shaping is not None and not shaping.potential.stationary:
-        return "a learned potential (the fused engines implement the fixed potentials)"
-    if type(experiment.optimizer) is not torch.optim.SGD:
-        return "an optimizer other than plain SGD"
-    return None
+__all__ = ["FusedSARSAEngine", "fused_unsupported"]
 
 
 def fused_unsupported(experiment) -> str | None:
@@ -115,25 +100,28 @@ class FusedSARSAEngine(FusedEngine):
             self._numba_tables()
 
     def _numba_tables(self) -> None:
-        """The shaping rule as tables (``SubgoalShaping.lookup_tables``), the reset values and the
-        episode log's arrays, as numpy views for the compiled loop."""
+        """The shaping rule as tables (``SubgoalShaping.lookup_tables``), the reset values, the
+        dynamics and the update's numbers, as the compiled loop's named tuples of numpy arrays."""
         n, base = self.n_envs, self.base
-        self._fused_update = sarsa_numba.torch_add_fuses()
-        self._np = {"move": base.table.numpy(), "log": {k: v.numpy() for k, v in self.episode_log.data.items()},
-                    "filled": self.episode_log.filled.numpy(), "table": self.qtable.table.detach().numpy()}
+        nb = sarsa_numba
+        self._env = nb.FourRoomsDynamics(base.table.numpy(), int(base.goal), int(base.start), float(base.goal_reward),
+                                         float(np.float32(base.slip)), 0 if self.max_steps is None else int(self.max_steps))
+        self._rates = nb.SarsaRates(self.gamma, self.lr, sarsa_numba.torch_add_fuses(), self.temperature,
+                                    self.x.loss.target == "expected")
         if self.shaping is not None:
             obs = torch.arange(base.table.shape[0], dtype=self._start_observation().dtype)
             tab = self.shaping.lookup_tables(obs, torch.Size([n]))
             rows = tab["new_node"].shape[0]
-            self._np.update(new_node=tab["new_node"].numpy(), advanced=tab["advanced"].numpy(),
-                            on_subgoal=tab["on_subgoal"].numpy(), potential=tab["potential"].numpy(),
-                            row_of=(torch.arange(n) if rows > 1 else torch.zeros(n, dtype=torch.long)).numpy(),
-                            node0=self.node0.numpy(), count0=self.count0.numpy(), phi0=self.phi0.numpy())
+            self._tables = nb.LookupTables(
+                True, tab["new_node"].numpy(), tab["advanced"].numpy(), tab["on_subgoal"].numpy(),
+                tab["potential"].numpy(), (torch.arange(n) if rows > 1 else torch.zeros(n, dtype=torch.long)).numpy(),
+                self.node0.numpy(), self.count0.numpy(), self.phi0.numpy(),
+                self.shaping.terminal_potential == "zero", float(self.shaping.gamma))
         else:
-            self._np.update(new_node=np.zeros((1, 1, 1), np.int64), advanced=np.zeros((1, 1, 1), np.bool_),
-                            on_subgoal=np.zeros((1, 1), np.bool_), potential=np.zeros((1, 1, 2, 2), np.float32),
-                            row_of=np.zeros(n, np.int64), node0=np.zeros(n, np.int64), count0=np.zeros(n, np.int64),
-                            phi0=np.zeros(n, np.float32))
+            self._tables = nb.LookupTables(
+                False, np.zeros((1, 1, 1), np.int64), np.zeros((1, 1, 1), np.bool_), np.zeros((1, 1), np.bool_),
+                np.zeros((1, 1, 2, 2), np.float32), np.zeros(n, np.int64), np.zeros(n, np.int64),
+                np.zeros(n, np.int64), np.zeros(n, np.float32), False, 0.0)
 
     def _start(self, fresh: bool) -> None:
         self.s = torch.full((self.n_envs,), self.base.start, dtype=torch.long)
@@ -203,10 +191,9 @@ class FusedSARSAEngine(FusedEngine):
                               self.count, self.phi, self.steps, self.ep_ret, self.ep_env_ret, u_slip, shift, u_next,
                               u_fresh)
         any_done, nonfinite = flags.tolist()
-        if nonfinite:
-            check_finite("reward", shaped, idx, self.stats.iterations)
-            check_finite("td_error", td, idx, self.stats.iterations)
-            check_finite("Q value after the update", q_new, idx, self.stats.iterations)
+        if nonfinite:  # the runs' 1-based env step: every run in the batch made the job's iterations
+            check_finite([("reward", shaped), ("td_error", td), ("Q value after the update", q_new)], idx,
+                         self.stats.iterations + 1)
         table.index_put_((idx, self.s, self.a), q_new)  # = one SGD step on SARSALoss: Q(s, a) + lr * td
         if self.logger is not None:
             self._observe_td(td.abs())
@@ -229,38 +216,15 @@ class FusedSARSAEngine(FusedEngine):
         u_act = torch.rand(k, 2, n, base.n_actions)  # = k steps of two torch.rand(n, 4)
         # The noise of the runs in the batch only (a job's tail costs the runs still learning).
         g_act = gumbel_noise(u_act if self.idx.numel() == n else u_act[:, :, self.idx])
-        t, log, out = self._np, self._np["log"], np.zeros(6)
-        status = sarsa_numba.sarsa_block(
-            k, t["table"], self.idx.numpy(), self.s.numpy(), self.a.numpy(), self.node.numpy(), self.count.numpy(),
-            self.phi.numpy(), self.steps.numpy(), self.ep_ret.numpy(), self.ep_env_ret.numpy(),
-            self.episodes_done.numpy(), self.episodes, t["move"], int(base.goal), int(base.start),
-            float(base.goal_reward), float(np.float32(base.slip)), u_slip.numpy(), shift.numpy(), g_act.numpy(),
-            0 if self.max_steps is None else int(self.max_steps), self.shaping is not None, t["new_node"],
-            t["advanced"], t["on_subgoal"], t["potential"], t["row_of"], t["node0"], t["count0"], t["phi0"],
-            self.shaping is not None and self.shaping.terminal_potential == "zero", self.gamma, self.lr,
-            self._fused_update, self.temperature, self.x.loss.target == "expected", log["steps"],
-            log["terminated"], log["env_return"], log["shaped_return"], log["subgoals"], t["filled"], out)
-        self.stats.env_steps += int(out[1])
-        if status == sarsa_numba.STATUS_COUNT_OVERFLOW:
-            raise RuntimeError(f"run {int(self.idx[int(out[4])])} counted more subgoals than its series has: the "
-                               "series' graph has a cycle (a bug: SubgoalSeries builds acyclic ones)")
-        if status != sarsa_numba.STATUS_OK:
-            name = {sarsa_numba.STATUS_NONFINITE_REWARD: "reward", sarsa_numba.STATUS_NONFINITE_TD: "td_error",
-                    sarsa_numba.STATUS_NONFINITE_Q: "Q value after the update"}[status]
-            raise NonFiniteError(f"non-finite {name} at step {self.stats.iterations + int(out[5]) + 1} of run "
-                                 f"{int(self.idx[int(out[4])])}")
-        if self.logger is not None:
-            self.stats.td_error_sum += float(out[0])
-            self.stats.td_error_count += int(out[1])
-        self.stats.iterations += max(int(out[3]), 1) - 1  # batched steps (the loop adds the last one)
-        if out[2]:
-            self._episodes_ended(int(out[2]))
-            keep = self.episodes_done < self.episodes
-            if not bool(keep.any()):
-                return True
-            if not bool(keep.all()):
-                # (The torch kernel's shaping rows, FusedEngine._rows, are not rebuilt: the loop
-                # reads its tables by env, not by slot.)
-                for name in self.STATE:
-                    setattr(self, name, getattr(self, name)[keep])
-        return False
+        loop = sarsa_numba.SarsaLoop(
+            self.idx.numpy(), self.qtable.table.detach().numpy(), self.s.numpy(), self.a.numpy(), self.node.numpy(),
+            self.count.numpy(), self.phi.numpy(), self.steps.numpy(), self.ep_ret.numpy(), self.ep_env_ret.numpy(),
+            self.episodes_done.numpy())
+        out = np.zeros(OUT_SIZE)
+        sarsa_numba.sarsa_block(k, self.episodes, loop, sarsa_numba.SarsaDraws(u_slip.numpy(), shift.numpy(),
+                                                                                g_act.numpy()),
+                                self._env, self._tables, self._rates, self.episode_log.arrays(), out)
+        if out[OUT_ERROR] == sarsa_numba.COUNT_OVERFLOW:
+            raise RuntimeError(f"run {int(self.idx[int(out[OUT_SLOT])])} counted more subgoals than its series has: "
+                               "the series' graph has a cycle (a bug: SubgoalSeries builds acyclic ones)")
+        return self._after_block(out, sarsa_numba.ERROR_NAMES)

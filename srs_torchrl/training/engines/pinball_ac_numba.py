@@ -20,7 +20,10 @@ changes nothing. Every rule is the one the TorchRL modules use, written per elem
 - the update of :func:`linear_actor_critic_gradients` and SGD (``p -= lr * grad``, computed from
   the parameters before the step, as ``ActorCriticLoss``).
 
-Each piece is checked against its torch version in ``tests/test_pinball_kernel.py``. The random
+Each piece is a scalar ``@njit`` twin that lives beside its torch version (``envs/pinball.py``,
+``shaping/``, ``agents/``), and ``tests/test_scalar_rules.py`` checks each pair;
+``tests/test_kernel_stepwise.py`` compares this whole kernel with ``kernel=torch`` step by step
+on scheduled actions, shaping on. The random
 numbers are drawn with torch for each block (the env's generator for the action noise, the
 global generator for the policy), so a checkpoint (the torch RNG states, taken between blocks)
 resumes bit-identically; ``K`` is a function of the number of runs still learning only.
@@ -30,28 +33,32 @@ instead of float32 ones, another sampler).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import torch
 
-from srs_torchrl.envs.pinball_numba import ball_step, numba_available
-from srs_torchrl.training.engines.numba_episode_log import write_episode
+from srs_torchrl.agents.fourier import fourier_features
+from srs_torchrl.agents.linear_actor_critic import LinearACRates, ac_update, softmax_sample
+from srs_torchrl.agents.sarsa_loss import td0_target_one
+from srs_torchrl.envs.pinball import executed_action_one, pinball_reward_one
+from srs_torchrl.envs.pinball_numba import ball_step
+from srs_torchrl.jit import njit, numba_available
+from srs_torchrl.shaping.achievers import radius_hit_one
+from srs_torchrl.shaping.potentials import POTENTIAL_KINDS, potential_one
+from srs_torchrl.shaping.transform import advance_one, may_count_one, shaping_term_one
+from srs_torchrl.training.engines.kernel_out import (
+    OUT_BATCHED, OUT_EPISODES, OUT_ERROR, OUT_STEPS, OUT_TD_SUM, record_failure,
+)
+from srs_torchrl.training.episode_log import write_episode
 
-try:
-    from numba import njit
-except ImportError:  # pragma: no cover
-    njit = None
-
-__all__ = ["block_steps", "fourier_features", "softmax_sample", "ac_update", "ac_block", "numba_kernel_unsupported",
-           "ERROR_NAMES", "POTENTIAL_KINDS"]
+__all__ = ["block_steps", "ac_block", "numba_kernel_unsupported", "start_actions", "ERROR_NAMES", "ACLoop",
+           "ACDraws", "PinballPhysics", "RadiusShaping", "FourierStart", "LinearACRates"]
 
 #: Error codes the kernel reports (0: none): the NaN stop's value names.
 ERROR_NAMES = {1: "reward", 2: "td_error", 3: "actor logits"}  # 3: the actor's weights are not finite
-#: Potentials the kernel implements, by class name -> code.
-POTENTIAL_KINDS = {"CounterPotential": 0, "NaivePotential": 1, "NaiveTransitionPotential": 2}
 #: Run-steps per block (about): K = clamp(BLOCK_WORK // runs, MIN_K, MAX_K).
 BLOCK_WORK, MIN_K, MAX_K = 65536, 32, 4096
-ACC_NONE = 4
 
 
 def block_steps(active_runs: int) -> int:
@@ -68,7 +75,7 @@ def block_steps(active_runs: int) -> int:
 
 def numba_kernel_unsupported(engine) -> str | None:
     """Why the numba kernel cannot run this engine's job (None if it can)."""
-    if not numba_available() or njit is None:
+    if not numba_available():
         return "numba is not installed"
     if engine.theta.device.type != "cpu" or engine.base.state.device.type != "cpu":
         return "a CUDA job (the numba kernel runs on CPU)"
@@ -87,140 +94,202 @@ def numba_kernel_unsupported(engine) -> str | None:
     return None
 
 
-def _fourier_features(s, low, scale, order, out, re, im, re2, im2, pc, ps):  # pragma: no cover - compiled
-    """``out[i] = cos(pi * c_i . s~)``, ``s~ = (s - low) * scale``, ``c_i`` in lexicographic order
-    (``FourierBasis``): the real part of ``prod_j exp(i pi c_ij s~_j)``, built one dim at a time."""
-    o1 = order + 1
-    d = s.shape[0]
-    re[0] = 1.0
-    im[0] = 0.0
-    size = 1
-    for j in range(d):
-        x = (s[j] - low[j]) * scale[j]
-        for k in range(o1):
-            pc[k] = math.cos(math.pi * k * x)
-            ps[k] = math.sin(math.pi * k * x)
-        if j == d - 1:
-            for i in range(size):
-                for k in range(o1):
-                    out[i * o1 + k] = re[i] * pc[k] - im[i] * ps[k]
-        else:
-            for i in range(size):
-                for k in range(o1):
-                    re2[i * o1 + k] = re[i] * pc[k] - im[i] * ps[k]
-                    im2[i * o1 + k] = re[i] * ps[k] + im[i] * pc[k]
-            for i in range(size * o1):
-                re[i] = re2[i]
-                im[i] = im2[i]
-        size *= o1
-    if d == 0:
-        out[0] = 1.0
+class ACLoop(NamedTuple):
+    """The loop state of the runs in the batch (slot ``i`` is env ``idx[i]``), updated in place."""
+
+    idx: np.ndarray
+    theta: np.ndarray  # [n_envs, F, A] actor weights (float32)
+    w: np.ndarray  # [n_envs, F, A or 1] critic weights
+    s: np.ndarray  # [m, 4] ball state
+    a: np.ndarray  # [m] the action to execute
+    feat: np.ndarray  # [m, F] features of s (float64)
+    node: np.ndarray
+    count: np.ndarray
+    phi: np.ndarray
+    steps: np.ndarray
+    ep_ret: np.ndarray
+    ep_env_ret: np.ndarray
+    episodes_done: np.ndarray
 
 
-def _softmax_weights(logits, out):  # pragma: no cover - compiled
-    """``out = exp(logits - max(logits))``; returns their sum (the softmax is ``out / sum``)."""
-    n = logits.shape[0]
-    mx = logits[0]
-    for b in range(1, n):
-        if logits[b] > mx:
-            mx = logits[b]
-    total = 0.0
-    for b in range(n):
-        out[b] = math.exp(logits[b] - mx)
-        total += out[b]
-    return total
+class ACDraws(NamedTuple):
+    """A block's random numbers, ``[m, K]`` by slot: the action noise's uniform and random action,
+    and ``[m, K, 2]`` the policy's uniforms (``a'`` at the stream's next state, a fresh ``a'``)."""
+
+    u_noise: np.ndarray
+    rand_act: np.ndarray
+    u_pol: np.ndarray
 
 
-def _softmax_sample(logits, u, tmp):  # pragma: no cover - compiled
-    """An index drawn from ``softmax(logits)`` with the uniform ``u`` in [0, 1) (inverse CDF)."""
-    n = logits.shape[0]
-    threshold = u * _softmax_weights(logits, tmp)
-    c = 0.0
-    for b in range(n):
-        c += tmp[b]
-        if threshold < c:
-            return b
-    return n - 1
+class PinballPhysics(NamedTuple):
+    """``PinballEnv`` as the kernel needs it (its ``PinballKernel`` arrays, reward, noise, time limit)."""
+
+    effects: np.ndarray
+    bbox: np.ndarray
+    edges: np.ndarray
+    n_edges: np.ndarray
+    r: float
+    tx: float
+    ty: float
+    tr: float
+    paper_reward: bool
+    noise: float
+    max_steps: int  # 0: none
 
 
-def _ac_update(th, wv, phi, a, a_prime, logits, pi, value, v_next, reward, terminated, gamma, actor_lr, critic_lr,
-               paper, normalize):  # pragma: no cover - compiled
-    """One run's actor-critic step in place (``linear_actor_critic_gradients`` and SGD); returns the TD error.
+class RadiusShaping(NamedTuple):
+    """``SubgoalShaping`` with a radius achiever and a fixed potential, as arrays (``on`` False: none)."""
 
-    ``logits`` are the actor's at ``s`` (before the step), ``pi`` is scratch, ``value`` the
-    critic's ``Q(s, a)`` (``V(s)``: advantage), ``v_next`` its value of ``s'`` (``Q(s', a')``)."""
+    on: bool
+    centres: np.ndarray  # [rows, K, d] float32
+    radius2: np.ndarray  # [rows, K]
+    valid: np.ndarray
+    successors: np.ndarray
+    requires: np.ndarray
+    partial: bool
+    indices: np.ndarray  # the observation dims the achiever compares
+    pot_kind: int  # POTENTIAL_KINDS
+    eta: float
+    gamma: float
+    zero_terminal: bool
+    node0: np.ndarray  # [n_envs] the reset state's history
+    count0: np.ndarray
+    phi0: np.ndarray
+
+
+class FourierStart(NamedTuple):
+    """The Fourier basis (``low``, ``scale``, ``order``) and the reset state with its features."""
+
+    low: np.ndarray
+    scale: np.ndarray
+    order: int
+    start_state: np.ndarray
+    start_feat: np.ndarray
+
+
+@njit
+def _env_step(ph, px, py, vx, vy, act, u, random_action):  # pragma: no cover - compiled
+    """``PinballEnv._step`` of one run: the action noise, the physics, the reward."""
+    executed = executed_action_one(act, ph.noise, u, random_action)
+    qx, qy, qvx, qvy, reached = ball_step(px, py, vx, vy, executed, ph.effects, ph.bbox, ph.edges, ph.n_edges, ph.r,
+                                          ph.tx, ph.ty, ph.tr)
+    return qx, qy, qvx, qvy, reached, pinball_reward_one(executed, reached, ph.paper_reward)
+
+
+@njit
+def _shape(sh, e, obs, nd, cnt, pot, reward, reached):  # pragma: no cover - compiled
+    """``SubgoalShaping._step`` of one run: the achiever, ``advance_subgoals``, the potential and
+    ``shaping_term``; returns the new node, count, Phi and the shaped reward."""
+    row = e if sh.centres.shape[0] > 1 else 0
+    rrow = e if sh.radius2.shape[0] > 1 else 0
+    vrow = e if sh.valid.shape[0] > 1 else 0
+    srow = e if sh.successors.shape[0] > 1 else 0
+    qrow = e if sh.requires.shape[0] > 1 else 0
+    on_sub = False
+    first = -1
+    for k in range(sh.centres.shape[1]):
+        if not sh.valid[vrow, k] or not radius_hit_one(obs, sh.indices, sh.centres, row, k, sh.radius2, rrow):
+            continue
+        on_sub = True
+        if first < 0 and may_count_one(nd, k, sh.partial, sh.requires, sh.successors, qrow, srow):
+            first = k
+    new_nd, new_cnt = advance_one(nd, cnt, first, sh.partial)
+    pot_next = potential_one(sh.pot_kind, sh.eta, new_cnt, on_sub, new_cnt != cnt)
+    return new_nd, new_cnt, pot_next, reward + shaping_term_one(pot, pot_next, reached, sh.gamma, sh.zero_terminal)
+
+
+@njit
+def _logits_and_value(th, wv, ph, fnext, col, lg_s, lg_n):  # pragma: no cover - compiled
+    """The actor's logits at ``s`` (``lg_s``) and ``s'`` (``lg_n``), and the critic's value at
+    ``s`` (column ``col``), in one pass over the features."""
     n_f, n_a = th.shape
-    target = reward + gamma * (0.0 if terminated else v_next)
-    td = target - value
-    k = 1.0
-    if normalize:
-        sq = 0.0
+    value = 0.0
+    if n_a == 5:  # pinball's actions: scalar accumulators (no stores inside the loop)
+        s0 = s1 = s2_ = s3 = s4 = 0.0
+        n0 = n1 = n2 = n3 = n4 = 0.0
         for f in range(n_f):
-            sq += phi[f] * phi[f]
-        k = 1.0 / max(math.sqrt(sq), 2.2250738585072014e-308)
-    signal = value if paper else td
-    total = _softmax_weights(logits, pi)
-    for b in range(n_a):  # pi becomes -lr * dloss/dlogits = lr k G (1[b = a] - pi_b)
-        pi[b] = actor_lr * k * signal * ((1.0 if b == a else 0.0) - pi[b] / total)
-    dq = critic_lr * k * td
-    col = a if paper else 0
-    if n_a == 5:  # pinball's actions: the coefficients in registers
-        c0, c1, c2, c3, c4 = pi[0], pi[1], pi[2], pi[3], pi[4]
-        for f in range(n_f):
-            x = phi[f]
-            th[f, 0] += x * c0
-            th[f, 1] += x * c1
-            th[f, 2] += x * c2
-            th[f, 3] += x * c3
-            th[f, 4] += x * c4
-            wv[f, col] += x * dq
+            x = ph[f]
+            y = fnext[f]
+            t0, t1, t2, t3, t4 = th[f, 0], th[f, 1], th[f, 2], th[f, 3], th[f, 4]
+            s0 += x * t0
+            s1 += x * t1
+            s2_ += x * t2
+            s3 += x * t3
+            s4 += x * t4
+            n0 += y * t0
+            n1 += y * t1
+            n2 += y * t2
+            n3 += y * t3
+            n4 += y * t4
+            value += x * wv[f, col]
+        lg_s[0], lg_s[1], lg_s[2], lg_s[3], lg_s[4] = s0, s1, s2_, s3, s4
+        lg_n[0], lg_n[1], lg_n[2], lg_n[3], lg_n[4] = n0, n1, n2, n3, n4
     else:
+        for b in range(n_a):
+            lg_s[b] = 0.0
+            lg_n[b] = 0.0
         for f in range(n_f):
-            x = phi[f]
+            x = ph[f]
+            y = fnext[f]
             for b in range(n_a):
-                th[f, b] += x * pi[b]
-            wv[f, col] += x * dq
-    return td
+                t = th[f, b]
+                lg_s[b] += x * t
+                lg_n[b] += y * t
+            value += x * wv[f, col]
+    return value
 
 
-if njit is not None:
-    fourier_features = njit(cache=True, nogil=True)(_fourier_features)
-    _softmax_weights = njit(cache=True, nogil=True)(_softmax_weights)  # called by the two below
-    softmax_sample = njit(cache=True, nogil=True)(_softmax_sample)
-    ac_update = njit(cache=True, nogil=True)(_ac_update)
-else:  # pragma: no cover
-    fourier_features = softmax_sample = ac_update = None
+@njit
+def _linear(feat, weight, col):  # pragma: no cover - compiled
+    """``feat . weight[:, col]``."""
+    v = 0.0
+    for f in range(feat.shape[0]):
+        v += feat[f] * weight[f, col]
+    return v
 
 
-def _ac_block(K, budget, idx, theta, w, s, a, feat, node, count, phi, steps, ep_ret, ep_env_ret, episodes_done,
-              noise, u_noise, rand_act, u_pol,
-              effects, bbox, edges, n_edges, r, tx, ty, tr, paper_reward,
-              max_steps, shaped_on, centres, radius2, valid, successors, requires, partial, ach_idx, pot_kind, eta,
-              sh_gamma, zero_terminal, node0, count0, phi0,
-              low, scale, order, start_state, start_feat, gamma, actor_lr, critic_lr, paper, normalize,
-              log_steps, log_term, log_env, log_shaped, log_sub, filled, out):  # pragma: no cover - compiled
-    """``K`` env steps (fewer where a run gets its budget) of every run ``idx[r]``, in place.
+@njit
+def _actor_logits(feat, th, out):  # pragma: no cover - compiled
+    """``out = feat . th`` (the actor's logits at a state)."""
+    for b in range(th.shape[1]):
+        out[b] = 0.0
+    for f in range(feat.shape[0]):
+        x = feat[f]
+        for b in range(th.shape[1]):
+            out[b] += x * th[f, b]
+
+
+@njit
+def _first_nonfinite(shaped, td, lg_s):  # pragma: no cover - compiled
+    """``(code, value)`` of :data:`ERROR_NAMES` for the first non-finite of reward, TD error,
+    actor logits (the last non-finite logit's value), or ``(0, 0.0)``."""
+    if not math.isfinite(shaped):
+        return 1, np.float64(shaped)
+    if not math.isfinite(td):
+        return 2, td
+    code, value = 0, 0.0
+    for b in range(lg_s.shape[0]):
+        if not math.isfinite(lg_s[b]):
+            code, value = 3, lg_s[b]
+    return code, value
+
+
+@njit
+def ac_block(K, budget, lp, dr, phys, sh, basis, rates, log, out):  # pragma: no cover - compiled
+    """``K`` env steps (fewer where a run gets its budget) of every run ``lp.idx[i]``, in place.
 
     Per run and step, as ``FusedActorCriticEngine`` with ``kernel=torch`` (see the module
     docstring): executed action, physics, reward, time limit, shaping, the next actions (``a'``
     at the stream's next state, a fresh one at ``s'`` after a truncation), the update, the
-    episode log and the reset. ``out``: env steps, episodes ended, sum of |TD error|, then on a
-    non-finite reward or TD error (the step is not applied and the kernel returns): its code
-    (:data:`ERROR_NAMES`), the run, the value, the run's position; last, the batched steps done
-    (the most steps any run made in this block).
+    episode log and the reset. ``out``: the layout of :mod:`.kernel_out` (a non-finite reward,
+    TD error or logit stops its run before the step is applied).
     """
-    m = idx.shape[0]
-    n_f = feat.shape[1]
-    n_a = theta.shape[2]
-    n_sub = centres.shape[1]
-    n_dim = ach_idx.shape[0]
-    re = np.empty(n_f)
-    im = np.empty(n_f)
-    re2 = np.empty(n_f)
-    im2 = np.empty(n_f)
-    pc = np.empty(order + 1)
-    ps = np.empty(order + 1)
+    m = lp.idx.shape[0]
+    n_f = lp.feat.shape[1]
+    n_a = lp.theta.shape[2]
     fnext = np.empty(n_f)
+    re, im, re2, im2 = np.empty(n_f), np.empty(n_f), np.empty(n_f), np.empty(n_f)
+    pc, ps = np.empty(basis.order + 1), np.empty(basis.order + 1)
     lg_s = np.empty(n_a)
     lg_n = np.empty(n_a)
     lg_st = np.empty(n_a)
@@ -230,201 +299,90 @@ def _ac_block(K, budget, idx, theta, w, s, a, feat, node, count, phi, steps, ep_
     ended = 0
     td_sum = 0.0
     max_j = 0
+    limit = K
     f32 = np.float32
     for ri in range(m):
-        e = idx[ri]
-        th = theta[e]
-        wv = w[e]
-        ph = feat[ri]
-        row = e if centres.shape[0] > 1 else 0
-        rrow = e if radius2.shape[0] > 1 else 0
-        vrow = e if valid.shape[0] > 1 else 0
-        srow = e if successors.shape[0] > 1 else 0
-        qrow = e if requires.shape[0] > 1 else 0
-        px, py, vx, vy = s[ri, 0], s[ri, 1], s[ri, 2], s[ri, 3]
-        act = a[ri]
-        nd, cnt, pot = node[ri], count[ri], phi[ri]
-        st, ret, env_ret, done_eps = steps[ri], ep_ret[ri], ep_env_ret[ri], episodes_done[ri]
+        e = lp.idx[ri]
+        th = lp.theta[e]
+        wv = lp.w[e]
+        ph = lp.feat[ri]
+        px, py, vx, vy = lp.s[ri, 0], lp.s[ri, 1], lp.s[ri, 2], lp.s[ri, 3]
+        act = lp.a[ri]
+        nd, cnt, pot = lp.node[ri], lp.count[ri], lp.phi[ri]
+        st, ret, env_ret, done_eps = lp.steps[ri], lp.ep_ret[ri], lp.ep_env_ret[ri], lp.episodes_done[ri]
         run_steps = 0
-        for j in range(K):
+        for j in range(limit):
             if done_eps >= budget:
                 break
             # -- the env step: noise, physics, reward, time limit --------------------------------
-            executed = act
-            if noise > 0.0 and u_noise[ri, j] < noise:
-                executed = rand_act[ri, j]
-            qx, qy, qvx, qvy, reached = ball_step(px, py, vx, vy, executed, effects, bbox, edges, n_edges, r, tx, ty,
-                                                  tr)
-            if reached:
-                reward = f32(10000.0)
-            elif paper_reward:
-                reward = f32(-1.0) if executed == ACC_NONE else f32(-5.0)
-            else:
-                reward = f32(0.0)
+            u = dr.u_noise[ri, j] if phys.noise > 0.0 else 1.0
+            rand = dr.rand_act[ri, j] if phys.noise > 0.0 else 0
+            qx, qy, qvx, qvy, reached, reward = _env_step(phys, px, py, vx, vy, act, u, rand)
             st += 1
-            truncated = (not reached) and max_steps > 0 and st >= max_steps
+            truncated = (not reached) and phys.max_steps > 0 and st >= phys.max_steps
             done = reached or truncated
-            # -- the shaping (SubgoalShaping: achiever, advance_subgoals, potential, shaping_term) --
+            s2[0], s2[1], s2[2], s2[3] = qx, qy, qvx, qvy
+            # -- the shaping ---------------------------------------------------------------------
             shaped = reward
             new_nd, new_cnt, pot_next = nd, cnt, pot
-            if shaped_on:
-                s2[0], s2[1], s2[2], s2[3] = qx, qy, qvx, qvy
-                on_sub = False
-                first = -1
-                for k in range(n_sub):
-                    if not valid[vrow, k]:
-                        continue
-                    d2 = f32(0.0)
-                    for q in range(n_dim):
-                        diff = f32(s2[ach_idx[q]]) - centres[row, k, q]
-                        d2 += diff * diff
-                    if not d2 < radius2[rrow, k]:
-                        continue
-                    on_sub = True
-                    if first < 0:
-                        if partial:
-                            bit = np.int64(1) << k
-                            if (nd & bit) == 0 and (nd & requires[qrow, k]) == requires[qrow, k]:
-                                first = k
-                        elif successors[srow, nd, k + 1]:
-                            first = k
-                if first >= 0:
-                    new_nd = (nd | (np.int64(1) << first)) if partial else first + 1
-                    new_cnt = cnt + 1
-                if pot_kind == 0:
-                    pot_next = f32(eta * f32(new_cnt))
-                elif pot_kind == 1:
-                    pot_next = f32(eta * (f32(1.0) if on_sub else f32(0.0)))
-                else:
-                    pot_next = f32(eta * (f32(1.0) if new_cnt != cnt else f32(0.0)))
-                phi_end = f32(0.0) if (zero_terminal and reached) else pot_next
-                shaped = reward + f32(f32(sh_gamma) * phi_end - pot)
+            if sh.on:
+                new_nd, new_cnt, pot_next, shaped = _shape(sh, e, s2, nd, cnt, pot, reward, reached)
             # -- the learner: features, a' (stream) and a fresh a' (truncation), the update --------
-            s2[0], s2[1], s2[2], s2[3] = qx, qy, qvx, qvy
-            fourier_features(s2, low, scale, order, fnext, re, im, re2, im2, pc, ps)
-            col = act if paper else 0
-            value = 0.0
-            if n_a == 5:  # pinball's actions: scalar accumulators (no stores inside the loop)
-                s0 = s1 = s2_ = s3 = s4 = 0.0
-                n0 = n1 = n2 = n3 = n4 = 0.0
-                for f in range(n_f):
-                    x = ph[f]
-                    y = fnext[f]
-                    t0, t1, t2, t3, t4 = th[f, 0], th[f, 1], th[f, 2], th[f, 3], th[f, 4]
-                    s0 += x * t0
-                    s1 += x * t1
-                    s2_ += x * t2
-                    s3 += x * t3
-                    s4 += x * t4
-                    n0 += y * t0
-                    n1 += y * t1
-                    n2 += y * t2
-                    n3 += y * t3
-                    n4 += y * t4
-                    value += x * wv[f, col]
-                lg_s[0], lg_s[1], lg_s[2], lg_s[3], lg_s[4] = s0, s1, s2_, s3, s4
-                lg_n[0], lg_n[1], lg_n[2], lg_n[3], lg_n[4] = n0, n1, n2, n3, n4
-            else:
-                for b in range(n_a):
-                    lg_s[b] = 0.0
-                    lg_n[b] = 0.0
-                for f in range(n_f):
-                    x = ph[f]
-                    y = fnext[f]
-                    for b in range(n_a):
-                        t = th[f, b]
-                        lg_s[b] += x * t
-                        lg_n[b] += y * t
-                    value += x * wv[f, col]
+            fourier_features(s2, basis.low, basis.scale, basis.order, fnext, re, im, re2, im2, pc, ps)
+            value = _logits_and_value(th, wv, ph, fnext, act if rates.paper else 0, lg_s, lg_n)
             if done:  # the stream's next state is the reset state
-                for b in range(n_a):
-                    lg_st[b] = 0.0
-                for f in range(n_f):
-                    x = start_feat[f]
-                    for b in range(n_a):
-                        lg_st[b] += x * th[f, b]
-                a_next = softmax_sample(lg_st, u_pol[ri, j, 0], tmp)
+                _actor_logits(basis.start_feat, th, lg_st)
+                a_next = softmax_sample(lg_st, dr.u_pol[ri, j, 0], tmp)
             else:
-                a_next = softmax_sample(lg_n, u_pol[ri, j, 0], tmp)
-            a_prime = softmax_sample(lg_n, u_pol[ri, j, 1], tmp) if truncated else a_next
-            col2 = a_prime if paper else 0
-            v_next = 0.0
-            for f in range(n_f):
-                v_next += fnext[f] * wv[f, col2]
-            if not math.isfinite(shaped):
-                out[3], out[4], out[5] = 1.0, e, shaped
+                a_next = softmax_sample(lg_n, dr.u_pol[ri, j, 0], tmp)
+            a_prime = softmax_sample(lg_n, dr.u_pol[ri, j, 1], tmp) if truncated else a_next
+            v_next = _linear(fnext, wv, a_prime if rates.paper else 0)
+            code, bad = _first_nonfinite(shaped, td0_target_one(shaped, v_next, reached, rates.gamma) - value, lg_s)
+            if code != 0:
+                limit = record_failure(out, code, ri, j, bad)
                 break
-            target = shaped + gamma * (0.0 if reached else v_next)
-            if not math.isfinite(target - value):
-                out[3], out[4], out[5] = 2.0, e, target - value
-                break
-            bad_logit = 0
-            for b in range(n_a):
-                if not math.isfinite(lg_s[b]):
-                    bad_logit = 1
-                    out[5] = lg_s[b]
-            if bad_logit:
-                out[3], out[4] = 3.0, e
-                break
-            td = ac_update(th, wv, ph, act, a_prime, lg_s, tmp, value, v_next, shaped, reached, gamma, actor_lr,
-                           critic_lr, paper, normalize)
+            td = ac_update(th, wv, ph, act, a_prime, lg_s, tmp, value, v_next, shaped, reached, rates)
             td_sum += abs(td)
             env_steps += 1
             run_steps += 1
             ret = ret + shaped
             env_ret = env_ret + reward
             if done:
-                write_episode(log_steps, log_term, log_env, log_shaped, log_sub, filled, e, done_eps, st, reached,
-                              env_ret, ret, new_cnt if shaped_on else 0)
+                write_episode(log, e, done_eps, st, reached, env_ret, ret, new_cnt if sh.on else 0)
                 done_eps += 1
                 ended += 1
                 st = 0
                 ret = f32(0.0)
                 env_ret = f32(0.0)
-                if shaped_on:
-                    nd, cnt, pot = node0[e], count0[e], phi0[e]
+                if sh.on:
+                    nd, cnt, pot = sh.node0[e], sh.count0[e], sh.phi0[e]
                 else:
                     nd, cnt, pot = 0, 0, pot_next
-                px, py, vx, vy = start_state[0], start_state[1], start_state[2], start_state[3]
+                px, py, vx, vy = basis.start_state[0], basis.start_state[1], basis.start_state[2], basis.start_state[3]
                 for f in range(n_f):
-                    ph[f] = start_feat[f]
+                    ph[f] = basis.start_feat[f]
             else:
                 nd, cnt, pot = new_nd, new_cnt, pot_next
                 px, py, vx, vy = qx, qy, qvx, qvy
                 for f in range(n_f):
                     ph[f] = fnext[f]
             act = a_next
-        s[ri, 0], s[ri, 1], s[ri, 2], s[ri, 3] = px, py, vx, vy
-        a[ri] = act
-        node[ri], count[ri], phi[ri] = nd, cnt, pot
-        steps[ri], ep_ret[ri], ep_env_ret[ri], episodes_done[ri] = st, ret, env_ret, done_eps
+        lp.s[ri, 0], lp.s[ri, 1], lp.s[ri, 2], lp.s[ri, 3] = px, py, vx, vy
+        lp.a[ri] = act
+        lp.node[ri], lp.count[ri], lp.phi[ri] = nd, cnt, pot
+        lp.steps[ri], lp.ep_ret[ri], lp.ep_env_ret[ri], lp.episodes_done[ri] = st, ret, env_ret, done_eps
         if run_steps > max_j:
             max_j = run_steps
-        if out[3] != 0.0:
-            out[6] = ri
-            break
-    out[0] += env_steps
-    out[1] += ended
-    out[2] += td_sum
-    out[7] = max_j
+    out[OUT_STEPS] += env_steps
+    out[OUT_EPISODES] += ended
+    out[OUT_TD_SUM] += td_sum
+    out[OUT_BATCHED] = max_j
 
 
-def _start_actions(idx, theta, feat, u, a, tmp):  # pragma: no cover - compiled
+@njit
+def start_actions(idx, theta, feat, u, a, tmp):  # pragma: no cover - compiled
     """``a[r]`` drawn from the actor at features ``feat[r]`` with the uniform ``u[r]`` (a job's first actions)."""
-    n_f, n_a = theta.shape[1], theta.shape[2]
-    lg = np.empty(n_a)
+    lg = np.empty(theta.shape[2])
     for ri in range(idx.shape[0]):
-        th = theta[idx[ri]]
-        for b in range(n_a):
-            lg[b] = 0.0
-        for f in range(n_f):
-            for b in range(n_a):
-                lg[b] += feat[ri, f] * th[f, b]
+        _actor_logits(feat[ri], theta[idx[ri]], lg)
         a[ri] = softmax_sample(lg, u[ri], tmp)
-
-
-if njit is not None:
-    ac_block = njit(cache=True, nogil=True)(_ac_block)
-    start_actions = njit(cache=True, nogil=True)(_start_actions)
-else:  # pragma: no cover
-    ac_block = start_actions = None
