@@ -183,8 +183,9 @@ class TrainConfig:
     steps_per_batch: int = 1  # env steps per collector batch per env; 1 = exact online SARSA
     engine: str = "auto"  # auto | fused (one step for all runs: four-rooms, pinball) | collector (any TorchRL env)
     # engine=fused, its step kernel: auto (numba on CPU where the engine has a numba kernel, else
-    # torch) | numba (compiled per-run loop; same outcome in distribution) | torch (the eager
-    # torch ops: byte-identical to engine=collector on CPU)
+    # torch) | numba (compiled per-run loop; four-rooms: bit for bit as torch for target sarsa,
+    # pinball: the same outcome in distribution) | torch (the eager torch ops: byte-identical to
+    # engine=collector on CPU)
     kernel: str = "auto"
     compile: bool = False  # engine=fused kernel=torch: run its step through torch.compile
     progress: bool = True  # show a progress bar

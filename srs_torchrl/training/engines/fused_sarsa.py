@@ -52,7 +52,8 @@ class FusedSARSAEngine(FusedEngine):
         logger, log_interval, progress: see :class:`OnPolicyEngine`.
         kernel: ``torch`` (the eager torch ops; on CPU the same episodes as the Collector engine),
             ``numba`` (:mod:`~srs_torchrl.training.engines.sarsa_numba`: a compiled per-run loop
-            over blocks of :attr:`BLOCK` steps; the same outcome in distribution, not bit for bit),
+            over blocks of :attr:`BLOCK` steps; for target ``sarsa`` the same episodes and Q values bit
+            for bit, ``expected``: the same in distribution),
             or ``auto`` (numba on CPU, unless ``compile``).
         compile: run the torch step through ``torch.compile`` (same kernels fused by inductor; the
             outcome is the same in distribution, not bit for bit).
