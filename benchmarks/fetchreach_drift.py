@@ -40,7 +40,7 @@ def main() -> None:
     from srs_torchrl.config import register_configs
     from srs_torchrl.envs.fetch import SingleGoalFetch, fetch_task_seed
     from srs_torchrl.train import CONF_DIR
-    from srs_torchrl.training.fetch_builders import build_fetch_experiment
+    from srs_torchrl.training.domains.fetch.build import build_fetch_experiment
     from srs_torchrl.training.offpolicy import OffPolicyTrainer
 
     register_configs()

@@ -12,7 +12,7 @@ from hydra import compose, initialize_config_dir
 from srs_torchrl.config import register_configs
 from srs_torchrl.config_dir import CONF_DIR
 from srs_torchrl.training.builders import build_experiment
-from srs_torchrl.training.engines import FusedSARSAEngine
+from srs_torchrl.training.domains.fourrooms.engine import FusedSARSAEngine
 register_configs()
 runs = int(sys.argv[1]); comp = sys.argv[2] == "1"
 with initialize_config_dir(CONF_DIR, version_base="1.3"):

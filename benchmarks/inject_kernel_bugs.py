@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-K = "srs_torchrl/training/engines/pinball_ac_numba.py"
+K = "srs_torchrl/training/domains/pinball/kernel.py"
 AC = "srs_torchrl/agents/linear_actor_critic.py"
 
 #: name -> (file, text, replacement)

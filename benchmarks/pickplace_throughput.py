@@ -60,7 +60,7 @@ def compose_cfg(workers: int, parallel: bool, cycles: int, extra=()):
 
 
 def rollout_sps(cfg, seconds: float) -> float:
-    from srs_torchrl.training.fetch_builders import build_fetch_experiment
+    from srs_torchrl.training.domains.fetch.build import build_fetch_experiment
 
     x = build_fetch_experiment(cfg)
     try:
@@ -75,7 +75,7 @@ def rollout_sps(cfg, seconds: float) -> float:
 
 
 def trainer_sps(cfg) -> dict:
-    from srs_torchrl.training.fetch_builders import build_fetch_experiment
+    from srs_torchrl.training.domains.fetch.build import build_fetch_experiment
     from srs_torchrl.training.offpolicy import OffPolicyTrainer
 
     x = build_fetch_experiment(cfg)

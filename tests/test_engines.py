@@ -8,7 +8,8 @@ from hydra import compose, initialize_config_dir
 from srs_torchrl.config import register_configs
 from srs_torchrl.config_dir import CONF_DIR
 from srs_torchrl.training.builders import build_experiment
-from srs_torchrl.training.engines import CollectorEngine, FusedSARSAEngine, collector_carrier
+from srs_torchrl.training.domains.fourrooms.engine import FusedSARSAEngine
+from srs_torchrl.training.engines import CollectorEngine, collector_carrier
 from srs_torchrl.training.runner import make_engine, run_job
 
 register_configs()
@@ -142,7 +143,7 @@ def test_the_episode_log_is_preallocated_and_nothing_grows_per_step(tmp_path, en
 
 
 def test_pinball_auto_is_fused_on_one_start_and_collector_on_several(tmp_path):
-    from srs_torchrl.training.engines.fused_actor_critic import FusedActorCriticEngine
+    from srs_torchrl.training.domains.pinball.engine import FusedActorCriticEngine
 
     cfg = config(tmp_path, "env=pinball", "runs=1", "episodes=1")
     assert isinstance(make_engine(cfg, build_experiment(cfg)), FusedActorCriticEngine)

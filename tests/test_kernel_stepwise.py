@@ -23,8 +23,8 @@ from srs_torchrl.config_dir import CONF_DIR
 from srs_torchrl.envs.pinball_numba import ball_step
 from srs_torchrl.shaping.series import SubgoalSeries
 from srs_torchrl.training import builders
-from srs_torchrl.training.engines import fused_actor_critic
-from srs_torchrl.training.engines import pinball_ac_numba as nk
+from srs_torchrl.training.domains.pinball import engine as fused_actor_critic
+from srs_torchrl.training.domains.pinball import kernel as nk
 from srs_torchrl.training.engines.kernel_out import OUT_ERROR, OUT_SIZE
 from srs_torchrl.training.runner import make_engine
 

@@ -14,7 +14,7 @@ pytest.importorskip("gymnasium_robotics")
 from test_pickplace_training import collect, make  # noqa: E402
 
 from srs_torchrl.envs.fetch import FetchRewardFn  # noqa: E402
-from srs_torchrl.training.fetch_builders import build_fetch_experiment  # noqa: E402
+from srs_torchrl.training.domains.fetch.build import build_fetch_experiment  # noqa: E402
 from srs_torchrl.training.hindsight import HindsightReplay  # noqa: E402
 from srs_torchrl.training.offpolicy import OffPolicyTrainer  # noqa: E402
 

@@ -15,7 +15,7 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from srs_torchrl.config import register_configs  # noqa: E402
 from srs_torchrl.train import CONF_DIR  # noqa: E402
-from srs_torchrl.training.fetch_builders import build_fetch_experiment  # noqa: E402
+from srs_torchrl.training.domains.fetch.build import build_fetch_experiment  # noqa: E402
 from srs_torchrl.training.offpolicy import OffPolicyTrainer  # noqa: E402
 
 register_configs()

@@ -20,7 +20,7 @@ from srs_torchrl.config import register_configs
 from srs_torchrl.config_dir import CONF_DIR
 from srs_torchrl.training.builders import build_experiment
 from srs_torchrl.training.checkpoint import Checkpointer, NonFiniteError
-from srs_torchrl.training.engines import pinball_ac_numba as nk
+from srs_torchrl.training.domains.pinball import kernel as nk
 from srs_torchrl.training.runner import make_engine, run_job
 
 register_configs()

@@ -20,8 +20,8 @@ from srs_torchrl.agents.sarsa_loss import softmax_mean_one
 from srs_torchrl.config import register_configs
 from srs_torchrl.config_dir import CONF_DIR
 from srs_torchrl.training.builders import build_experiment
-from srs_torchrl.training.engines import FusedSARSAEngine
-from srs_torchrl.training.engines import sarsa_numba
+from srs_torchrl.training.domains.fourrooms.engine import FusedSARSAEngine
+from srs_torchrl.training.domains.fourrooms import kernel as sarsa_numba
 from srs_torchrl.training.runner import make_engine, run_job
 
 register_configs()

@@ -1,6 +1,6 @@
 """Each scalar ``@njit`` twin against its torch rule, on the same inputs (issue 25).
 
-The compiled kernels are composed of these twins (``sarsa_numba``, ``pinball_ac_numba``); each
+The compiled kernels are composed of these twins (``domains/fourrooms/kernel.py``, ``domains/pinball/kernel.py``); each
 lives beside the torch function it stands for. The shaping pairs run with shaping on: every
 fixed potential, ordered and partially ordered series, both terminal potentials, for pinball's
 radius achiever and for four-rooms' lookup tables.
@@ -19,8 +19,8 @@ from srs_torchrl.jit import numba_available
 from srs_torchrl.shaping import SubgoalSeries, SubgoalShaping, make_achiever, make_potential
 from srs_torchrl.shaping.potentials import POTENTIAL_KINDS
 from srs_torchrl.shaping.transform import advance_subgoals, lookup_step_one, shaping_term, shaping_term_one
-from srs_torchrl.training.engines import pinball_ac_numba as nk
-from srs_torchrl.training.engines.sarsa_numba import LookupTables, torch_add_fuses
+from srs_torchrl.training.domains.pinball import kernel as nk
+from srs_torchrl.training.domains.fourrooms.kernel import LookupTables, torch_add_fuses
 from srs_torchrl.training.episode_log import EpisodeLog, write_episode
 
 pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is not installed")

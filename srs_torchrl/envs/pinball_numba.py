@@ -42,7 +42,7 @@ def _ball_step(px, py, vx, vy, action, effects, bbox, edges, n_edges, r, tx, ty,
     """One env step of one ball: ``(x, y, xdot, ydot, action) -> (x', y', xdot', ydot', reached)``.
 
     The per-ball body of :func:`_physics`; the fused pinball kernel
-    (``srs_torchrl.training.engines.pinball_ac_numba``) calls it too, so there is one copy of the rules."""
+    (``srs_torchrl.training.domains.pinball.kernel``) calls it too, so there is one copy of the rules."""
     k = r / 20.0
     rr = r * r
     n_poly = bbox.shape[0]

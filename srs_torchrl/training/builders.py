@@ -7,19 +7,15 @@ from pathlib import Path
 
 import torch
 from omegaconf import DictConfig
-from torchrl.data import Bounded
 from torchrl.envs import Compose, EnvBase, RewardSum, StepCounter, TransformedEnv
 
-from srs_torchrl.agents import (
-    ActorCriticLoss, FourierBasis, LinearHead, QTable, SARSALoss, boltzmann_actor, linear_critic, softmax_actor,
-)
-from srs_torchrl.envs import FOURROOMS_LAYOUT, STANDARD_MAPS, FourRoomsEnv, PinballEnv, PinballMap
+from srs_torchrl.envs import STANDARD_MAPS, PinballMap
 from srs_torchrl.shaping import SubgoalSeries, SubgoalShaping, make_achiever, make_potential
 from srs_torchrl.shaping.sources import (
     STATE_COLUMNS, paper_subgoal_file, random_points_series, random_series, read_subgoal_csv, reachable_states,
 )
 
-__all__ = ["Experiment", "build_experiment", "build_series", "build_base_env", "build_learner", "pinball_map"]
+__all__ = ["Experiment", "build_experiment", "build_series", "build_base_env", "pinball_map"]
 
 log = logging.getLogger(__name__)
 
@@ -34,29 +30,14 @@ class Experiment:
     optimizer: torch.optim.Optimizer
     series_labels: torch.Tensor  # [n_envs] series label per env (-1: no shaping)
     series: SubgoalSeries | None
+    spec: object = None  # the domain's frozen spec (FourRoomsSpec, PinballSpec): what the engines read
 
 
 def build_base_env(env_cfg: DictConfig, batch_size: int, device: str, seed: int) -> EnvBase:
-    if env_cfg.name == "fourrooms":
-        layout = FOURROOMS_LAYOUT
-        if env_cfg.layout is not None:
-            path = Path(env_cfg.layout)
-            if not path.is_file():
-                raise ValueError(f"env.layout={env_cfg.layout!r}: no such file")
-            layout = path.read_text()
-        env = FourRoomsEnv(
-            batch_size=[batch_size], layout=layout, start=env_cfg.start, goal=env_cfg.goal, slip=env_cfg.slip,
-            slip_mode=env_cfg.slip_mode, goal_reward=env_cfg.goal_reward, device=device,
-        )
-        env.set_seed(seed)
-        return env
-    if env_cfg.name == "pinball":
-        env = PinballEnv(batch_size=[batch_size], map=pinball_map(env_cfg.map), noise=env_cfg.noise,
-                         reward_mode=env_cfg.reward_mode, device=device, backend=env_cfg.backend)
-        env.set_seed(seed)
-        return env
-    raise ValueError(f"env.name={env_cfg.name!r}: no such domain (available: fourrooms, pinball; "
-                     f"pickplace and fetchreach with agent=ddpg)")
+    """The batched base env of an episode-budget domain (its registry entry builds it)."""
+    from srs_torchrl.training.domains import domain_for
+
+    return domain_for(env_cfg).env(env_cfg, batch_size, device, seed)
 
 
 def pinball_map(name: str) -> PinballMap:
@@ -133,12 +114,14 @@ def build_series(cfg: DictConfig, probe_env: EnvBase) -> tuple[SubgoalSeries, di
 
 
 def build_experiment(cfg: DictConfig) -> Experiment:
-    """The online experiment of an episode-budget domain; ``agent=ddpg`` (pickplace) builds the
-    off-policy one instead (:func:`srs_torchrl.training.fetch_builders.build_fetch_experiment`)."""
-    if cfg.agent.name == "ddpg":
-        from srs_torchrl.training.fetch_builders import build_fetch_experiment
+    """The experiment of a config: the learner's registry entry (:mod:`srs_torchrl.training.domains`)
+    builds the whole off-policy one (``agent=ddpg``), or the spec from which this function builds
+    the batched env with its shaping, and the learner's modules."""
+    from srs_torchrl.training.domains import learner_for
 
-        return build_fetch_experiment(cfg)
+    learner = learner_for(cfg)
+    if learner.experiment is not None:
+        return learner.experiment(cfg)
     device = cfg.device
     sh = cfg.shaping
     shaped = sh.potential != "none"
@@ -154,8 +137,9 @@ def build_experiment(cfg: DictConfig) -> Experiment:
     n_envs = cfg.runs if series is None else series.num_series
     if labels is None:
         labels = torch.full((n_envs,), -1, dtype=torch.long)
+    spec = learner.spec(cfg, n_envs)  # every number the modules and the kernels take
     base = build_base_env(cfg.env, n_envs, device, cfg.seed)
-    transforms = [StepCounter(max_steps=cfg.env.max_steps)]
+    transforms = [StepCounter(max_steps=spec.max_steps)]
     reward_keys = ["reward"]
     if shaped:
         a = cfg.env.achiever
@@ -169,63 +153,12 @@ def build_experiment(cfg: DictConfig) -> Experiment:
                 # learned: one value table per env (every env is an independent run here)
                 potential=make_potential(sh.potential, sh.eta, num_subgoals=series.num_subgoals, groups=n_envs,
                                          lr=sh.learned_lr, init=sh.learned_init, variant=sh.variant),
-                gamma=cfg.agent.gamma, terminal_potential=sh.terminal_potential,
+                gamma=spec.gamma, terminal_potential=sh.terminal_potential,
             )
         )
         reward_keys.append("env_reward")
     transforms.append(RewardSum(in_keys=reward_keys))
     env = TransformedEnv(base, Compose(*transforms))
     env.observation_spec  # compose the specs now: bad subgoals fail here, before any training
-    policy, loss, optimizer = build_learner(cfg, env, n_envs)
-    return Experiment(env, policy, loss, optimizer, labels, series)
-
-
-def build_learner(cfg: DictConfig, env: EnvBase, n_envs: int):
-    ag = cfg.agent
-    for key in ("lr", "gamma"):
-        value = float(ag[key])
-        if not (value == value and abs(value) != float("inf")) or value < 0:
-            raise ValueError(f"agent.{key}={value} must be finite and >= 0")
-    if ag.name == "sarsa":
-        base = env.base_env
-        qtable = QTable(n_envs, base.n_states, base.n_actions, init=ag.init).to(cfg.device)
-        policy = boltzmann_actor(qtable, ag.temperature, env.action_spec)
-        loss = SARSALoss(qtable, target=ag.target, temperature=ag.temperature)
-        loss.make_value_estimator(gamma=ag.gamma)
-        optimizer = torch.optim.SGD(qtable.parameters(), lr=ag.lr)
-        return policy, loss, optimizer
-    if ag.name == "actor_critic":
-        return build_actor_critic(cfg, env, n_envs)
-    raise ValueError(f"agent.name={ag.name!r}: no such learner (available: sarsa, actor_critic)")
-
-
-def build_actor_critic(cfg: DictConfig, env: EnvBase, n_envs: int):
-    """A softmax actor and a linear critic over a Fourier basis of the env's bounded observation."""
-    ag = cfg.agent
-    lrs = {}
-    for key in ("actor_lr", "critic_lr"):
-        value = ag.lr if ag[key] is None else float(ag[key])
-        if not (value == value and abs(value) != float("inf")) or value < 0:
-            raise ValueError(f"agent.{key}={value} must be finite and >= 0")
-        lrs[key] = value
-    spec = env.base_env.observation_spec["observation"]
-    if not isinstance(spec, Bounded) or not spec.dtype.is_floating_point:
-        raise ValueError(f"agent=actor_critic needs a bounded continuous observation (e.g. env=pinball); env "
-                         f"{cfg.env.name!r} has {type(spec).__name__} {spec.dtype}")
-    dim = spec.shape[-1]
-    low = spec.space.low.reshape(-1, dim)[0].cpu()
-    high = spec.space.high.reshape(-1, dim)[0].cpu()
-    basis = FourierBasis(low, high, order=ag.order).to(cfg.device)
-    n_actions = env.base_env.action_spec.space.n
-    paper = ag.variant == "paper"
-    actor_head = LinearHead(n_envs, basis.num_features, n_actions, init=ag.init).to(cfg.device)
-    critic_head = LinearHead(n_envs, basis.num_features, n_actions if paper else 1, init=ag.init).to(cfg.device)
-    policy = softmax_actor(basis, actor_head, env.action_spec)
-    critic = linear_critic(basis, critic_head, "action_value" if paper else "state_value")
-    loss = ActorCriticLoss(policy, critic, variant=ag.variant, normalize_step=ag.normalize_step)
-    loss.make_value_estimator(gamma=ag.gamma)
-    optimizer = torch.optim.SGD([
-        {"params": list(actor_head.parameters()), "lr": lrs["actor_lr"]},
-        {"params": list(critic_head.parameters()), "lr": lrs["critic_lr"]},
-    ], lr=ag.lr)
-    return policy, loss, optimizer
+    policy, loss, optimizer = learner.build(spec, env)
+    return Experiment(env, policy, loss, optimizer, labels, series, spec)

@@ -75,7 +75,7 @@ GOAL_KEYS = ("desired_goal", ("next", "achieved_goal"), ("next", "shaping"))
 
 @dataclass
 class OffPolicyExperiment:
-    """Everything the off-policy trainer needs, built from one config (see ``fetch_builders``)."""
+    """Everything the off-policy trainer needs, built from one config (see ``domains.fetch.build``)."""
 
     env: EnvBase  # batched over runs x workers, run-major
     runs: int
@@ -185,7 +185,7 @@ class OffPolicyTrainer:
     """Baselines' DDPG loop over a batch of independent runs (see the module docstring).
 
     Args:
-        experiment: from :func:`srs_torchrl.training.fetch_builders.build_fetch_experiment`.
+        experiment: from :func:`srs_torchrl.training.domains.fetch.build.build_fetch_experiment`.
         epochs, cycles, rollouts_per_cycle, batches, test_rollouts: the loop's counts.
         logger: a torchrl logger or None (TensorBoard scalars once per epoch).
         progress: a tqdm bar over epochs.

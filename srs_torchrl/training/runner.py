@@ -10,8 +10,7 @@ from __future__ import annotations
 import json
 import logging
 import math
-import subprocess
-from pathlib import Path
+from abc import ABC, abstractmethod
 
 import torch
 from omegaconf import DictConfig, OmegaConf
@@ -19,101 +18,28 @@ from omegaconf import DictConfig, OmegaConf
 from srs_torchrl.training.builders import build_experiment
 from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError
 from srs_torchrl.training.divergence import divergence_hint
+from srs_torchrl.training.domains import learner_for
+from srs_torchrl.training.domains.checks import finite_rate
+from srs_torchrl.training.engines.fused import KERNELS, resolve_kernel
+from srs_torchrl.training.jobdir import (  # noqa: F401  (make_logger, job_directory: part of the runner's API)
+    RESUME_FREE_KEYS, git_commit, job_directory, log_hparams, make_logger, threshold_text, write_series_csv,
+)
 
-__all__ = ["run_job", "check_config", "job_directory", "make_engine", "RESUME_FREE_KEYS", "ENGINES", "KERNELS"]
+__all__ = ["run_job", "check_config", "job_directory", "make_engine", "make_logger", "Job", "EpisodeJob", "EpochJob",
+           "JOBS", "RESUME_FREE_KEYS", "ENGINES", "KERNELS"]
 
 log = logging.getLogger("srs_torchrl.train")
 
-#: Keys that may differ between a job and its resumption (they do not change the results).
-RESUME_FREE_KEYS = ("output_dir", "resume", "progress", "checkpoint_interval_s", "threads", "logger")
-
 #: ``auto``: ``fused`` where the job allows it (the built-in domains' learners), else ``collector``.
 ENGINES = ("auto", "fused", "collector")
-#: engine=fused: the step kernel (auto: numba on CPU where the engine has one, else torch).
-KERNELS = ("auto", "numba", "torch")
-
-
-def git_commit() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
-                             text=True, timeout=10)
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
-def write_series_csv(experiment, path: Path, domain: str) -> None:
-    """The subgoal series the job used, one row per subgoal, in the input CSV schema."""
-    from srs_torchrl.shaping.sources import STATE_COLUMNS
-
-    series = experiment.series
-    columns = list(STATE_COLUMNS.get(domain, [f"x{i}" for i in range(series.state_dim)]))
-    if len(columns) != series.state_dim:
-        columns = [f"x{i}" for i in range(series.state_dim)]
-    seen = set()
-    with path.open("w") as f:
-        f.write(",".join(["series", "order", *columns]) + "\n")
-        for n in range(series.num_series):
-            label = int(series.labels[n])
-            if label in seen:
-                continue
-            seen.add(label)
-            for k in range(int(series.lengths[n])):
-                values = [f"{v:.10g}" for v in series.centres[n, k].tolist()]
-                f.write(",".join([str(label), str(k + 1), *values]) + "\n")
-
-
-def flat_hparams(cfg: DictConfig) -> dict:
-    """The resolved config as flat ``a.b.c -> scalar`` pairs for TensorBoard's hparams tab."""
-    out = {}
-
-    def walk(node, prefix):
-        for key, value in node.items():
-            name = f"{prefix}{key}"
-            if isinstance(value, dict):
-                walk(value, name + ".")
-            elif isinstance(value, (int, float, str, bool)):
-                out[name] = value
-            else:
-                out[name] = str(value)
-
-    walk(OmegaConf.to_container(cfg, resolve=True), "")
-    out.pop("output_dir", None)
-    return out
-
-
-def log_hparams(logger, cfg: DictConfig, summary: dict, asymptotic_key: str) -> None:
-    """The job's config beside its measures in TensorBoard's HPARAMS tab."""
-    nan = float("nan")
-    metrics = {f"hparam/{asymptotic_key}": summary[asymptotic_key]["mean"] if summary[asymptotic_key]["mean"]
-               is not None else nan}
-    for thr, v in summary["time_to_threshold"].items():
-        metrics[f"hparam/time_to_threshold_{thr}"] = nan if v["mean"] is None else v["mean"]
-    logger.experiment.add_hparams(flat_hparams(cfg), metrics, run_name=".")
-    logger.experiment.flush()
-
-
-def threshold_text(summary: dict) -> str:
-    return ", ".join(f"{k}: {v['mean'] if v['mean'] is None else round(v['mean'], 2)} ({v['never_reached']} never)"
-                     for k, v in summary["time_to_threshold"].items())
-
-
-def make_logger(cfg: DictConfig, out: Path):
-    if cfg.logger.name == "none":
-        return None
-    if cfg.logger.name == "tensorboard":
-        from torchrl.record.loggers import TensorboardLogger
-
-        return TensorboardLogger(exp_name="tb", log_dir=str(out))
-    raise ValueError(f"logger.name={cfg.logger.name!r}: expected tensorboard or none")
 
 
 def check_config(cfg: DictConfig) -> None:
     """Value checks that types alone do not catch; each message names the key."""
     for key in ("shaping.eta", "agent.lr", "agent.gamma"):
         value = OmegaConf.select(cfg, key)
-        if value is not None and (not math.isfinite(float(value)) or float(value) < 0):
-            raise ValueError(f"{key}={value}: expected a finite number >= 0")
+        if value is not None:
+            finite_rate(key, value)
     thresholds = list(cfg.env.metrics.thresholds)
     if not thresholds or any(not (float(t) > 0 and math.isfinite(float(t))) for t in thresholds):
         raise ValueError(f"env.metrics.thresholds={thresholds}: expected a non-empty list of positive numbers")
@@ -122,67 +48,66 @@ def check_config(cfg: DictConfig) -> None:
             raise ValueError(f"{key}={cfg[key]}: expected an integer >= 1")
     if cfg.engine not in ENGINES:
         raise ValueError(f"engine={cfg.engine!r}: expected one of {ENGINES}")
-    if cfg.kernel not in KERNELS:
-        raise ValueError(f"kernel={cfg.kernel!r}: expected one of {KERNELS}")
-    if cfg.kernel == "numba" and cfg.compile:
-        raise ValueError("compile=true compiles the torch kernel with torch.compile: give kernel=torch (or auto), "
-                         "not kernel=numba")
-
-
-def _flat(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
-def job_directory(cfg: DictConfig) -> Path:
-    """Where the job writes: a new directory, or the job being resumed (checked against cfg)."""
-    import yaml
-
-    if cfg.resume is None:
-        out = Path(cfg.output_dir)
-        if any((out / name).exists() for name in ("summary.json", "episodes.csv", "epochs.csv", "ckpt")):
-            raise ValueError(f"{out} already holds a job: refusing to overwrite it (resume={out} continues it)")
-        return out
-    out = Path(cfg.resume)
-    if not (out / "config.yaml").is_file() or not (out / "ckpt" / "last.pt").is_file():
-        raise ValueError(f"resume={cfg.resume}: not a job directory with a checkpoint "
-                         "(expected config.yaml and ckpt/last.pt in it)")
-    if (out / "summary.json").is_file():
-        raise ValueError(f"resume={cfg.resume}: that job has already finished (summary.json exists)")
-    saved = _flat(yaml.safe_load((out / "config.yaml").read_text()))
-    current = _flat(OmegaConf.to_container(cfg, resolve=True))
-    free = lambda k: k.split(".")[0] in RESUME_FREE_KEYS  # noqa: E731
-    diff = sorted(k for k in set(saved) | set(current) if not free(k) and saved.get(k) != current.get(k))
-    if diff:
-        shown = ", ".join(f"{k}: job {saved.get(k)!r} vs now {current.get(k)!r}" for k in diff[:5])
-        raise ValueError(f"resume={cfg.resume} belongs to another config ({shown}); give the job's own overrides")
-    return out
+    resolve_kernel(cfg.kernel, cfg.compile, None)  # a kernel that exists, not numba with compile=true
 
 
 def make_engine(cfg: DictConfig, experiment, logger=None):
-    """The on-policy engine ``cfg.engine`` names (``auto``: fused where the job allows it)."""
-    from srs_torchrl.training.engines import CollectorEngine, fused_engine_for
+    """The on-policy engine ``cfg.engine`` names (``auto``: the learner's fused engine where it can
+    run the job). Whether it can is asked here, once."""
+    from srs_torchrl.training.engines import CollectorEngine
 
     kwargs = dict(logger=logger, log_interval=cfg.logger.log_interval, progress=cfg.progress)
-    fused, why = fused_engine_for(experiment)
-    if cfg.steps_per_batch != 1:
-        fused, why = None, f"steps_per_batch={cfg.steps_per_batch} (the fused engine is exact online learning, 1)"
-    if cfg.engine == "fused" and fused is None:
+    fused = learner_for(cfg).fused
+    why = "the learner has no fused engine" if fused is None else fused.unsupported(experiment)
+    if why is None and cfg.steps_per_batch != 1:
+        why = f"steps_per_batch={cfg.steps_per_batch} (the fused engine is exact online learning, 1)"
+    if cfg.engine == "fused" and why is not None:
         raise ValueError(f"engine=fused cannot run this job: {why}; use engine=collector (or engine=auto)")
-    if cfg.engine == "collector" or fused is None:
+    if cfg.engine == "collector" or why is not None:
         if cfg.engine == "auto":
             log.info("engine=auto: the Collector engine (%s)", why)
         return CollectorEngine(experiment, cfg.episodes, cfg.steps_per_batch, **kwargs)
     return fused(experiment, cfg.episodes, kernel=cfg.kernel, compile=cfg.compile, **kwargs)
 
 
+class Job(ABC):
+    """A kind of job (its budget, its log, its measures); :func:`run_job` drives it. ``name`` is
+    its log's file stem (``episodes.csv``, ``epochs.csv``), ``asymptotic_key`` the summary's
+    asymptotic measure. The learner's registry entry names the kind (``Learner.job``)."""
+
+    name: str
+    asymptotic_key: str
+
+    @abstractmethod
+    def engine(self, cfg, x, logger):
+        """The engine that trains ``x``: ``run(checkpointer, resume)``, ``stats``, its log."""
+
+    @abstractmethod
+    def metadata(self, x) -> dict:
+        """What the summary says about the batch (envs, runs)."""
+
+    @abstractmethod
+    def write_inputs(self, x, cfg, out) -> None:
+        """The job's inputs beside its outputs (the subgoals it used)."""
+
+    @abstractmethod
+    def write_partial(self, engine, x, cfg, out) -> dict:
+        """The partial log of an interrupted job and what its partial summary says."""
+
+    @abstractmethod
+    def finish(self, engine, x, cfg, out, logger) -> dict:
+        """The log and the summary of a finished job."""
+
+    @abstractmethod
+    def describe(self, summary, cfg, meta) -> str:
+        """The job's one-line report."""
+
+    def close(self, x) -> None:
+        """Releases the experiment's resources (env processes)."""
+
+
 # -- the two kinds of job ---------------------------------------------------------------------------
-class _EpisodeJob:
+class EpisodeJob(Job):
     """Four-rooms, pinball: an episode budget, episodes.csv, time to threshold in episodes."""
 
     name = "episodes"
@@ -241,11 +166,9 @@ class _EpisodeJob:
 
     asymptotic_key = "asymptotic_steps"
 
-    def close(self, x):
-        pass
 
 
-class _EpochJob:
+class EpochJob(Job):
     """Pick-and-place: an epoch budget of DDPG, epochs.csv, measures over the test success rate."""
 
     name = "epochs"
@@ -311,10 +234,14 @@ class _EpochJob:
         x.env.close()
 
 
+#: The kinds of job, by ``Learner.job``.
+JOBS = {"episodes": EpisodeJob, "epochs": EpochJob}
+
+
 def run_job(cfg: DictConfig) -> dict:
     """Trains one job and writes its outputs into its job directory; returns the summary."""
     check_config(cfg)
-    job = _EpochJob(cfg) if cfg.agent.name == "ddpg" else _EpisodeJob(cfg)
+    job = JOBS[learner_for(cfg).job](cfg)
     out = job_directory(cfg)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)

@@ -3,7 +3,7 @@ per-env tensors for those runs, episode ends (log, reset) and dropping finished 
 from __future__ import annotations
 
 import torch
-from torchrl.envs import RewardSum, StepCounter
+from torchrl.envs import RewardSum
 
 from srs_torchrl.shaping.transform import SubgoalShaping, advance_subgoals, shaping_term
 from srs_torchrl.training.engines.base import OnPolicyEngine
@@ -11,7 +11,10 @@ from srs_torchrl.training.engines.kernel_out import (
     OUT_BATCHED, OUT_EPISODES, OUT_STEPS, OUT_TD_SUM, raise_failure,
 )
 
-__all__ = ["FusedEngine", "common_unsupported", "env_transform"]
+__all__ = ["FusedEngine", "KERNELS", "common_unsupported", "env_transform", "resolve_kernel"]
+
+#: engine=fused, its step kernel: ``auto`` (numba on CPU where the engine has one, else torch).
+KERNELS = ("auto", "numba", "torch")
 
 
 def env_transform(env, kind):
@@ -22,9 +25,25 @@ def env_transform(env, kind):
     return None
 
 
+def resolve_kernel(kernel: str, compile: bool, why_not_numba: str | None, compiles: bool = True) -> str:
+    """``numba`` or ``torch``: what ``kernel`` (``auto``, ``numba``, ``torch``) resolves to for a job
+    whose numba kernel cannot run it for ``why_not_numba`` (None: it can); ``compile`` (torch.compile
+    of the torch kernel) picks torch where the engine ``compiles``. The one place this is decided."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel={kernel!r}: expected one of {KERNELS}")
+    if kernel == "numba" and compile:
+        raise ValueError("compile=true compiles the torch kernel with torch.compile: give kernel=torch (or auto), "
+                         "not kernel=numba")
+    if kernel == "numba" and why_not_numba is not None:
+        raise ValueError(f"kernel=numba cannot run this job: {why_not_numba}; use kernel=torch (or kernel=auto)")
+    return "torch" if kernel == "torch" or (compile and compiles) or why_not_numba is not None else "numba"
+
+
 def common_unsupported(experiment) -> str | None:
     """What no fused engine implements (None if the env's transforms are the standard ones)."""
     env = experiment.env
+    if getattr(experiment, "spec", None) is None:
+        return "an experiment without a domain spec (build_experiment makes one)"
     if env_transform(env, RewardSum) is None:
         return "an env without RewardSum (the episode returns)"
     shaping = env_transform(env, SubgoalShaping)
@@ -50,17 +69,15 @@ class FusedEngine(OnPolicyEngine):
     #: Loop tensors common to every fused engine (a subclass adds its own).
     STATE = ("idx", "node", "count", "phi", "steps", "ep_ret", "ep_env_ret", "episodes_done")
 
-    #: ``unsupported(experiment) -> str | None``: why this engine cannot run a job (a subclass's).
+    #: ``unsupported(experiment) -> str | None``: why this engine cannot run a job (a subclass's;
+    #: asked once, by ``runner.make_engine``).
     unsupported = staticmethod(lambda experiment: None)
 
     def __init__(self, experiment, episodes, logger=None, log_interval=50, progress=False):
-        why = self.unsupported(experiment)
-        if why is not None:
-            raise ValueError(f"engine=fused cannot run this job: {why}; use engine=collector")
         super().__init__(experiment, episodes, logger, log_interval, progress)
+        self.spec = experiment.spec  # every number of the job (nothing is read back out of a module)
         self.base = experiment.env.base_env
-        counter = env_transform(experiment.env, StepCounter)
-        self.max_steps = counter.max_steps if counter is not None else None  # the time limit (a truncation)
+        self.max_steps = self.spec.max_steps  # the time limit (a truncation)
         self.shaping = env_transform(experiment.env, SubgoalShaping)
         self.extra_state: dict = {}
 

@@ -8,7 +8,7 @@ call (the physics of ``PinballEnv`` through its backend, ``executed_action`` and
 same random numbers in the same order as the Collector engine, so on CPU both write the same
 episodes. ``numba`` (the CPU default, ``kernel=auto``) runs blocks of steps of one run at a time
 in one compiled kernel composed of the same rules written per element
-(:mod:`srs_torchrl.training.engines.pinball_ac_numba`): the same outcome in distribution.
+(:mod:`srs_torchrl.training.domains.pinball.kernel`): the same outcome in distribution.
 """
 from __future__ import annotations
 
@@ -21,8 +21,9 @@ from srs_torchrl.agents.linear_actor_critic import LinearACRates, linear_actor_c
 from srs_torchrl.agents.qtable import gumbel_max
 from srs_torchrl.envs.pinball import PinballEnv, executed_action, pinball_reward
 from srs_torchrl.shaping.potentials import POTENTIAL_KINDS
+from srs_torchrl.training.domains.pinball.spec import PinballSpec
 from srs_torchrl.training.engines.base import check_finite
-from srs_torchrl.training.engines.fused import FusedEngine, common_unsupported
+from srs_torchrl.training.engines.fused import FusedEngine, common_unsupported, resolve_kernel
 from srs_torchrl.training.engines.kernel_out import OUT_SIZE
 
 __all__ = ["FusedActorCriticEngine", "ac_fused_unsupported"]
@@ -31,7 +32,7 @@ __all__ = ["FusedActorCriticEngine", "ac_fused_unsupported"]
 def ac_fused_unsupported(experiment) -> str | None:
     """Why the fused actor-critic engine cannot run this experiment (None if it can)."""
     base = experiment.env.base_env
-    if not isinstance(base, PinballEnv):
+    if not isinstance(base, PinballEnv) or not isinstance(getattr(experiment, "spec", None), PinballSpec):
         return f"the fused actor-critic engine runs PinballEnv, not {type(base).__name__}"
     if base.starts.shape[0] != 1:
         return "a pinball map with several start points (their draws at resets follow the whole batch)"
@@ -64,27 +65,21 @@ class FusedActorCriticEngine(FusedEngine):
         >>> # python -m srs_torchrl.train env=pinball engine=fused   (the default for env=pinball)
     """
 
-    unsupported = staticmethod(ac_fused_unsupported)  # checked by FusedEngine.__init__
+    unsupported = staticmethod(ac_fused_unsupported)  # asked by runner.make_engine
     STATE = FusedEngine.STATE + ("s", "a", "features")
 
     def __init__(self, experiment, episodes: int, logger=None, log_interval: int = 50, progress: bool = False,
                  kernel: str = "auto", compile: bool = False):
         super().__init__(experiment, episodes, logger, log_interval, progress)
-        x = experiment
-        self.basis, actor_head, critic_head = x.loss.linear_parts()
-        self.theta, self.w = actor_head.weight, critic_head.weight
-        groups = x.optimizer.param_groups
-        lr = {id(p): g["lr"] for g in groups for p in g["params"]}
-        self.actor_lr, self.critic_lr = float(lr[id(self.theta)]), float(lr[id(self.w)])
-        self.loss = x.loss
+        spec = self.spec
+        self.basis, actor_head, critic_head = experiment.loss.linear_parts()
+        self.theta, self.w = actor_head.weight, critic_head.weight  # the weights (the state), not numbers
+        self.actor_lr, self.critic_lr = spec.actor_lr, spec.critic_lr
         self.start_state = torch.zeros(4, dtype=torch.float64)
         self.start_state[:2] = self.base.starts[0]
-        from srs_torchrl.training.engines.pinball_ac_numba import numba_kernel_unsupported
+        from srs_torchrl.training.domains.pinball.kernel import numba_kernel_unsupported
 
-        why = numba_kernel_unsupported(self)
-        if kernel == "numba" and why is not None:
-            raise ValueError(f"kernel=numba cannot run this job: {why}; use kernel=torch (or kernel=auto)")
-        self.kernel_name = "numba" if why is None and kernel in ("auto", "numba") else "torch"
+        self.kernel_name = resolve_kernel(kernel, compile, numba_kernel_unsupported(self), compiles=False)
         if self.kernel_name == "numba":
             self._numba_setup()
 
@@ -146,8 +141,8 @@ class FusedActorCriticEngine(FusedEngine):
         a_prime = torch.where(truncated, fresh, a_next)
         g = linear_actor_critic_gradients(
             self.features.unsqueeze(1), features_next.unsqueeze(1), theta, w, self.a.unsqueeze(1),
-            a_prime.unsqueeze(1), shaped.unsqueeze(1), terminated.unsqueeze(1), self.loss.gamma, self.loss.variant,
-            self.loss.normalize_step)
+            a_prime.unsqueeze(1), shaped.unsqueeze(1), terminated.unsqueeze(1), self.spec.gamma,
+            self.spec.variant, self.spec.normalize_step)
         td = g["td_error"].squeeze(1)
         logits = g["logits"].squeeze(1)
         if not bool((torch.isfinite(shaped) & torch.isfinite(td) & torch.isfinite(logits).all(-1)).all()):
@@ -174,7 +169,7 @@ class FusedActorCriticEngine(FusedEngine):
         """The constant arrays of the numba kernel: physics, shaping tables, basis, learner."""
         from srs_torchrl.envs.pinball import ACTION_EFFECTS
         from srs_torchrl.envs.pinball_numba import PinballKernel
-        from srs_torchrl.training.engines import pinball_ac_numba as nk
+        from srs_torchrl.training.domains.pinball import kernel as nk
 
         base, sh, basis = self.base, self.shaping, self.basis
         phys = base.kernel if base.kernel is not None else PinballKernel(base.map, ACTION_EFFECTS)
@@ -204,8 +199,9 @@ class FusedActorCriticEngine(FusedEngine):
                 node0, count0, phi0)
         self._basis_args = (basis.low.double().cpu().numpy().copy(), basis.scale.double().cpu().numpy().copy(),
                             int(basis.order))
-        self._rates = LinearACRates(float(self.loss.gamma), self.actor_lr, self.critic_lr, self.loss.variant == "paper",
-                                    bool(self.loss.normalize_step))
+        spec = self.spec
+        self._rates = LinearACRates(spec.gamma, spec.actor_lr, spec.critic_lr, spec.variant == "paper",
+                                    spec.normalize_step)
 
     def _numba_features(self, state: np.ndarray) -> np.ndarray:
         f, o1 = self.basis.num_features, self.basis.order + 1
@@ -215,7 +211,7 @@ class FusedActorCriticEngine(FusedEngine):
         return out
 
     def _start_numba(self, fresh: bool) -> None:
-        from srs_torchrl.training.engines import pinball_ac_numba as nk
+        from srs_torchrl.training.domains.pinball import kernel as nk
 
         n = self.n_envs
         self.s = self.start_state.expand(n, 4).clone()
@@ -231,8 +227,8 @@ class FusedActorCriticEngine(FusedEngine):
                              self.a.numpy(), np.empty(self.base.n_actions))
 
     def numba_loop(self):
-        """The loop state as the kernel's :class:`~.pinball_ac_numba.ACLoop` (numpy views)."""
-        from srs_torchrl.training.engines.pinball_ac_numba import ACLoop
+        """The loop state as the kernel's :class:`~.kernel.ACLoop` (numpy views)."""
+        from srs_torchrl.training.domains.pinball.kernel import ACLoop
 
         return ACLoop(self.idx.numpy(), self.theta.detach().numpy(), self.w.detach().numpy(), self.s.numpy(),
                       self.a.numpy(), self.features.numpy(), self.node.numpy(), self.count.numpy(), self.phi.numpy(),
@@ -241,7 +237,7 @@ class FusedActorCriticEngine(FusedEngine):
     def numba_draws(self, k: int):
         """A block's random numbers, drawn with torch (the checkpointed RNG states): the action
         noise from the env's generator, the two policy draws of each step from the global one."""
-        from srs_torchrl.training.engines.pinball_ac_numba import ACDraws
+        from srs_torchrl.training.domains.pinball.kernel import ACDraws
 
         base, m = self.base, self.idx.shape[0]
         if base.noise > 0.0:
@@ -252,7 +248,7 @@ class FusedActorCriticEngine(FusedEngine):
         return ACDraws(u_noise, random_action, torch.rand((m, k, 2), dtype=torch.float64).numpy())
 
     def _iterate_numba(self) -> bool:
-        from srs_torchrl.training.engines.pinball_ac_numba import ERROR_NAMES, ac_block, block_steps
+        from srs_torchrl.training.domains.pinball.kernel import ERROR_NAMES, ac_block, block_steps
 
         k = block_steps(self.idx.shape[0])
         out = np.zeros(OUT_SIZE)

@@ -6,7 +6,7 @@ of the Boltzmann actor, ``td0_target`` of ``SARSALoss``) on plain tensors, witho
 Collector, the transforms' TensorDicts or autograd, and applies the update that one SGD step
 on ``SARSALoss`` makes (``Q(s, a) += lr * td``). It draws the same random numbers in the same
 order as the Collector engine, so on CPU without compilation both write the same episodes.
-On CPU the step runs by default as the numba loop of :mod:`.sarsa_numba` (``kernel=auto``), which
+On CPU the step runs by default as the numba loop of :mod:`.kernel` (``kernel=auto``), which
 applies the same rules to blocks of steps and writes the same episodes as these torch ops.
 """
 from __future__ import annotations
@@ -14,12 +14,13 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from srs_torchrl.agents.qtable import BoltzmannLogits, gumbel_max, gumbel_noise
+from srs_torchrl.agents.qtable import gumbel_max, gumbel_noise
 from srs_torchrl.agents.sarsa_loss import td0_target
 from srs_torchrl.envs.fourrooms import FourRoomsEnv, fourrooms_move
-from srs_torchrl.training.engines import sarsa_numba
+from srs_torchrl.training.domains.fourrooms import kernel as sarsa_numba
 from srs_torchrl.training.engines.base import check_finite
-from srs_torchrl.training.engines.fused import FusedEngine, common_unsupported
+from srs_torchrl.training.domains.fourrooms.spec import SARSA_FUSED_TARGETS, FourRoomsSpec
+from srs_torchrl.training.engines.fused import FusedEngine, common_unsupported, resolve_kernel
 from srs_torchrl.training.engines.kernel_out import OUT_ERROR, OUT_SIZE, OUT_SLOT
 
 __all__ = ["FusedSARSAEngine", "fused_unsupported"]
@@ -27,14 +28,13 @@ __all__ = ["FusedSARSAEngine", "fused_unsupported"]
 
 def fused_unsupported(experiment) -> str | None:
     """Why the fused SARSA engine cannot run this experiment (None if it can)."""
-    base = experiment.env.base_env
-    if not isinstance(base, FourRoomsEnv):
+    base, spec = experiment.env.base_env, getattr(experiment, "spec", None)
+    if not isinstance(base, FourRoomsEnv) or not isinstance(spec, FourRoomsSpec):
         return f"the fused SARSA engine runs FourRoomsEnv, not {type(base).__name__}"
-    if base.slip_mode != "sutton":
-        return f"env.slip_mode={base.slip_mode!r} (the fused engine implements the 'sutton' slip)"
-    target = getattr(experiment.loss, "target", None)
-    if target not in ("sarsa", "expected"):
-        return f"agent.target={target!r} (the fused engine implements 'sarsa' and 'expected')"
+    if spec.slip_mode != "sutton":
+        return f"env.slip_mode={spec.slip_mode!r} (the fused engine implements the 'sutton' slip)"
+    if spec.target not in SARSA_FUSED_TARGETS:
+        return f"agent.target={spec.target!r} (the fused engine implements 'sarsa' and 'expected')"
     return common_unsupported(experiment)
 
 
@@ -51,7 +51,7 @@ class FusedSARSAEngine(FusedEngine):
         episodes: the episode budget of every run.
         logger, log_interval, progress: see :class:`OnPolicyEngine`.
         kernel: ``torch`` (the eager torch ops; on CPU the same episodes as the Collector engine),
-            ``numba`` (:mod:`~srs_torchrl.training.engines.sarsa_numba`: a compiled per-run loop
+            ``numba`` (:mod:`~srs_torchrl.training.domains.fourrooms.kernel`: a compiled per-run loop
             over blocks of :attr:`BLOCK` steps; for target ``sarsa`` the same episodes and Q values bit
             for bit, ``expected``: the same in distribution),
             or ``auto`` (numba on CPU, unless ``compile``).
@@ -62,7 +62,7 @@ class FusedSARSAEngine(FusedEngine):
         >>> # python -m srs_torchrl.train engine=fused   (the default for env=fourrooms)
     """
 
-    unsupported = staticmethod(fused_unsupported)  # checked by FusedEngine.__init__
+    unsupported = staticmethod(fused_unsupported)  # asked by runner.make_engine
     STATE = FusedEngine.STATE + ("s", "a")
     #: kernel=numba: env steps of every run per call (fixed, so that a resumed job draws the
     #: same random numbers as an uninterrupted one).
@@ -71,29 +71,13 @@ class FusedSARSAEngine(FusedEngine):
     def __init__(self, experiment, episodes: int, logger=None, log_interval: int = 50, progress: bool = False,
                  kernel: str = "auto", compile: bool = False):
         super().__init__(experiment, episodes, logger, log_interval, progress)
-        self.kernel_name = self.choose_kernel(experiment, kernel, compile)
-        x = experiment
-        self.qtable = x.loss.qtable
-        self.temperature = next(m for m in x.policy.modules() if isinstance(m, BoltzmannLogits)).temperature
-        self.lr = float(x.optimizer.param_groups[0]["lr"])
-        self.gamma = float(x.loss.gamma)
-        self.kernel = torch.compile(self._kernel, dynamic=True, fullgraph=True) if compile else self._kernel
-
-    @staticmethod
-    def choose_kernel(experiment, kernel: str, compile: bool) -> str:
-        """``numba`` or ``torch``: what ``kernel`` (``auto``, ``numba``, ``torch``) resolves to for this job."""
         on_cpu = experiment.loss.qtable.table.device.type == "cpu"
-        if kernel == "torch" or (kernel == "auto" and (compile or not on_cpu or not sarsa_numba.numba_available())):
-            return "torch"
-        if kernel not in ("auto", "numba"):
-            raise ValueError(f"kernel={kernel!r}: expected auto, numba or torch")
-        if compile:
-            raise ValueError("compile=true compiles the torch kernel: give kernel=torch (or auto), not kernel=numba")
-        if not on_cpu:
-            raise ValueError("kernel=numba runs on CPU; on another device use kernel=torch (or auto)")
-        if not sarsa_numba.numba_available():
-            raise ValueError("kernel=numba needs numba (pip install numba), or use kernel=torch")
-        return "numba"
+        self.kernel_name = resolve_kernel(kernel, compile, None if on_cpu and sarsa_numba.numba_available() else
+                                          "the numba kernel runs on CPU, with numba installed")
+        spec = self.spec
+        self.qtable = experiment.loss.qtable
+        self.temperature, self.lr, self.gamma = spec.temperature, spec.lr, spec.gamma
+        self.kernel = torch.compile(self._kernel, dynamic=True, fullgraph=True) if compile else self._kernel
 
     def _open(self, resume):
         super()._open(resume)
@@ -103,12 +87,11 @@ class FusedSARSAEngine(FusedEngine):
     def _numba_tables(self) -> None:
         """The shaping rule as tables (``SubgoalShaping.lookup_tables``), the reset values, the
         dynamics and the update's numbers, as the compiled loop's named tuples of numpy arrays."""
-        n, base = self.n_envs, self.base
-        nb = sarsa_numba
+        n, base, spec, nb = self.n_envs, self.base, self.spec, sarsa_numba
         self._env = nb.FourRoomsDynamics(base.table.numpy(), int(base.goal), int(base.start), float(base.goal_reward),
                                          float(np.float32(base.slip)), 0 if self.max_steps is None else int(self.max_steps))
         self._rates = nb.SarsaRates(self.gamma, self.lr, sarsa_numba.torch_add_fuses(), self.temperature,
-                                    self.x.loss.target == "expected")
+                                    spec.target == "expected")
         if self.shaping is not None:
             obs = torch.arange(base.table.shape[0], dtype=self._start_observation().dtype)
             tab = self.shaping.lookup_tables(obs, torch.Size([n]))

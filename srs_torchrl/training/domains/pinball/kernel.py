@@ -48,7 +48,7 @@ from srs_torchrl.shaping.achievers import radius_hit_one
 from srs_torchrl.shaping.potentials import POTENTIAL_KINDS, potential_one
 from srs_torchrl.shaping.transform import advance_one, may_count_one, shaping_term_one
 from srs_torchrl.training.engines.kernel_out import (
-    OUT_BATCHED, OUT_EPISODES, OUT_ERROR, OUT_STEPS, OUT_TD_SUM, record_failure,
+    OUT_BATCHED, OUT_EPISODES, OUT_STEPS, OUT_TD_SUM, record_failure,
 )
 from srs_torchrl.training.episode_log import write_episode
 

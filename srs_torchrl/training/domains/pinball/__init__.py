@@ -1,0 +1,2 @@
+"""Pinball: the env of a config (``env``), the spec (``spec``), the actor-critic modules built from
+it (``build``), the fused engine (``engine``) and its numba kernel (``kernel``)."""
