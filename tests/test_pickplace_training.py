@@ -17,6 +17,7 @@ from srs_torchrl.config import register_configs  # noqa: E402
 from srs_torchrl.train import CONF_DIR  # noqa: E402
 from srs_torchrl.training.domains.fetch.build import build_fetch_experiment  # noqa: E402
 from srs_torchrl.training.offpolicy import OffPolicyTrainer  # noqa: E402
+from srs_torchrl.training.replay import store_rollouts  # noqa: E402
 
 register_configs()
 TINY = ["runs=2", "epochs=1", "env.workers=2", "env.parallel=false", "agent.cycles=1", "agent.rollouts_per_cycle=1",
@@ -88,7 +89,7 @@ def collect(trainer, batches=2):
     raw = []
     try:
         for data, _ in zip(collector, range(batches)):
-            trainer._store(data)
+            store_rollouts(trainer.x, data, trainer.recompute)
             raw.append(data.clone())
     finally:
         collector.shutdown(close_env=False)

@@ -17,7 +17,7 @@ from tensordict import TensorDict
 pytest.importorskip("gymnasium_robotics")
 
 from srs_torchrl.training.buffer_checkpoint import BufferCheckpoint  # noqa: E402
-from srs_torchrl.training.offpolicy import make_replay_buffer  # noqa: E402
+from srs_torchrl.training.replay import make_replay_buffer  # noqa: E402
 
 # HSRS: the learned potential's state is part of the checkpoint too
 JOB = ["env=pickplace", "shaping=hsrs", "runs=2", "epochs=2", "env.workers=1", "env.parallel=false",

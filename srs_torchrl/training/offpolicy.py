@@ -34,43 +34,27 @@ whatever came before (the single-goal reset), so a resumed job is bit-identical 
 """
 from __future__ import annotations
 
-import csv
-import logging
 import time
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import asdict, dataclass
 
 import torch
 from tensordict import TensorDictBase
 from torchrl.collectors import Collector
-from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.data import ReplayBuffer
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import SoftUpdate
 
-from srs_torchrl.agents.ddpg import BaselinesDDPGLoss, ObservationNormalizer, policy_input
+from srs_torchrl.agents.ddpg import BaselinesDDPGLoss, ObservationNormalizer
 from srs_torchrl.shaping import SubgoalSeries, SubgoalShaping
 from srs_torchrl.training.buffer_checkpoint import BufferCheckpoint
-from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError, catch_sigint
+from srs_torchrl.training.checkpoint import Checkpointer, NonFiniteError
+from srs_torchrl.training.epoch_log import EpochLog, episode_stats
 from srs_torchrl.training.hindsight import HindsightCheckpoint, HindsightReplay
+from srs_torchrl.training.job_loop import LoopSteps, potential_state, restore_potential, run_loop
+from srs_torchrl.training.replay import sample_batch, store_rollouts
 
-__all__ = ["EPOCH_COLUMNS", "GOAL_KEYS", "EpochLog", "OffPolicyExperiment", "OffPolicyTrainer", "STORED_KEYS",
-           "make_replay_buffer",
-           "recompute_shaping", "stack_runs"]
-
-log = logging.getLogger(__name__)
-
-EPOCH_COLUMNS = ("run", "series", "epoch", "env_steps", "success_rate", "test_success_rate", "subgoals",
-                 "test_subgoals", "env_return", "shaped_return")
-
-#: What a replay transition keeps (the subgoal entries only when the env is shaped).
-STORED_KEYS = ("observation", "action", "subgoal_count", "subgoal_node", "subgoal_potential",
-               ("next", "observation"), ("next", "reward"), ("next", "env_reward"), ("next", "done"),
-               ("next", "terminated"), ("next", "truncated"), ("next", "is_success"), ("next", "subgoal_count"),
-               ("next", "subgoal_node"), ("next", "subgoal_potential"), ("next", "step_count"))
-#: What a goal-conditioned transition keeps besides (the desired goal once: it is constant within
-#: an episode; the next achieved goal: the goals HER relabels with and the reward is computed on).
-GOAL_KEYS = ("desired_goal", ("next", "achieved_goal"), ("next", "shaping"))
+__all__ = ["EpochStats", "OffPolicyExperiment", "OffPolicyTrainer"]
 
 
 @dataclass
@@ -96,78 +80,6 @@ class OffPolicyExperiment:
     reseed: int | None = None  # multi-goal envs: the base seed of the per-batch env reseeding (None: never)
 
 
-def make_replay_buffer(size: int, batch_size: int) -> ReplayBuffer:
-    """A uniform replay buffer (with replacement, as Baselines) whose elements are ``[R]`` slots."""
-    if size < 1 or batch_size < 1:
-        raise ValueError(f"buffer_size={size} and batch_size={batch_size} must be >= 1")
-    return ReplayBuffer(storage=LazyTensorStorage(int(size)), batch_size=int(batch_size))
-
-
-def stack_runs(data: TensorDictBase, runs: int) -> TensorDictBase:
-    """``[R * W, T]`` collected steps -> ``[W * T, R]`` replay slots (slot ``i`` holds one
-    transition of every run, each from that run's own workers)."""
-    n, t = data.batch_size[:2]
-    if n % runs:
-        raise ValueError(f"{n} envs do not split into {runs} runs")
-    return data.reshape(runs, (n // runs) * t).transpose(0, 1).contiguous()
-
-
-def recompute_shaping(batch: TensorDictBase, shaping: SubgoalShaping) -> None:
-    """Replaces ``("next", "reward")`` by ``r_env + gamma * Phi(z') - Phi(z)`` under the current
-    potential, from the stored abstract states (``[R, B]`` batches, run-major)."""
-    pot = shaping.potential
-    nxt = batch.get("next")
-    phi = pot(batch.get("subgoal_count"), batch.get("subgoal_node"), None, None)
-    phi_next = pot(nxt.get("subgoal_count"), nxt.get("subgoal_node"), None, None)
-    if shaping.terminal_potential == "zero":
-        phi_next = torch.where(nxt.get("terminated").reshape(phi_next.shape), torch.zeros_like(phi_next), phi_next)
-    env_reward = nxt.get("env_reward")
-    shaped = env_reward + (shaping.gamma * phi_next - phi).reshape(env_reward.shape).to(env_reward.dtype)
-    nxt.set("reward", shaped)
-    nxt.set("subgoal_potential", phi_next.reshape(nxt.get("subgoal_potential").shape))
-    batch.set("subgoal_potential", phi.reshape(batch.get("subgoal_potential").shape))
-
-
-@dataclass
-class EpochLog:
-    """Per-run, per-epoch rows; written as ``epochs.csv`` (columns :data:`EPOCH_COLUMNS`, then
-    ``value_node<k>`` for a learned potential).
-
-    ``success_rate`` is the share of the epoch's exploring training episodes that end in
-    success (Baselines: ``is_success`` of the last step), ``test_success_rate`` the same for
-    its greedy test episodes (Baselines' ``test/success_rate``, the paper's curve);
-    ``subgoals``/``test_subgoals`` are the mean number of subgoals reached per episode.
-    """
-
-    series_labels: torch.Tensor
-    rows: list = field(default_factory=list)
-    extra_columns: list = field(default_factory=list)
-
-    def add(self, epoch: int, env_steps: int, values: dict[str, torch.Tensor]) -> None:
-        runs = self.series_labels.numel()
-        for r in range(runs):
-            row = {"run": r, "series": int(self.series_labels[r]), "epoch": epoch, "env_steps": env_steps}
-            for key, v in values.items():
-                row[key] = float(v[r])
-                if key not in EPOCH_COLUMNS and key not in self.extra_columns:
-                    self.extra_columns.append(key)
-            self.rows.append(row)
-
-    def matrix(self, column: str, runs: int, epochs: int) -> torch.Tensor:
-        out = torch.full((runs, epochs), float("nan"), dtype=torch.float64)
-        for row in self.rows:
-            out[row["run"], row["epoch"] - 1] = row[column]
-        return out
-
-    def write_csv(self, path: str | Path) -> None:
-        columns = [*EPOCH_COLUMNS, *self.extra_columns]
-        with Path(path).open("w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(columns)
-            for row in sorted(self.rows, key=lambda r: (r["run"], r["epoch"])):
-                w.writerow([f"{row[c]:.6g}" if isinstance(row.get(c), float) else row.get(c, "") for c in columns])
-
-
 @dataclass
 class EpochStats:
     """Counters of an epoch-budget job (the on-policy engines' are ``engines.base.EpisodeStats``)."""
@@ -181,7 +93,7 @@ class EpochStats:
     test_s: float = 0.0
 
 
-class OffPolicyTrainer:
+class OffPolicyTrainer(LoopSteps):
     """Baselines' DDPG loop over a batch of independent runs (see the module docstring).
 
     Args:
@@ -211,55 +123,9 @@ class OffPolicyTrainer:
         self._epoch = 0  # the epoch whose test episodes run (their env seeds)
 
     # -- pieces ----------------------------------------------------------------------------
-    def _episode_stats(self, data: TensorDictBase) -> dict[str, torch.Tensor]:
-        """Per run: sums over its episodes of success, subgoals, returns (last step of each)."""
-        r, w = self.x.runs, self.x.workers
-        nxt = data.get("next")
-        done = nxt.get("done")
-        if not bool(done[:, -1].all()) or int(done.sum()) != self.n_envs:
-            raise RuntimeError("a rollout batch must hold exactly one whole episode per env (max_steps steps)")
-        last = nxt[:, -1]
-        out = {"success": last.get("is_success").reshape(r, w).double().sum(-1)}
-        shaped = "subgoal_count" in last.keys()
-        out["subgoals"] = (last.get("subgoal_count").reshape(r, w).double().sum(-1) if shaped
-                           else torch.zeros(r, dtype=torch.float64))
-        shaped_ret = last.get("episode_reward").reshape(r, w).double().sum(-1)
-        out["shaped_return"] = shaped_ret
-        out["env_return"] = last.get("episode_env_reward").reshape(r, w).double().sum(-1) if shaped else shaped_ret
-        return out
-
-    def _store(self, data: TensorDictBase) -> None:
-        x = self.x
-        her = isinstance(x.buffer, HindsightReplay)
-        extra = GOAL_KEYS if her else tuple(k for k in x.obs_keys if k not in STORED_KEYS)  # the goal, if observed
-        keys = [k for k in (*STORED_KEYS, *extra) if k in data.keys(True)]
-        selected = data.select(*keys)
-        if her:
-            nxt = selected.get("next")
-            if "env_reward" not in nxt.keys():  # unshaped: the reward is the env's
-                nxt.set("env_reward", nxt.get("reward").clone())
-            elif not self.recompute:  # a stationary potential: its shaping term, kept through relabelling
-                nxt.set("shaping", nxt.get("reward") - nxt.get("env_reward"))
-        x.buffer.extend(stack_runs(selected, x.runs))
-        raw = policy_input(data, x.obs_keys)
-        x.normalizer.update(raw.reshape(x.runs, -1, raw.shape[-1]))
-
     def sample(self) -> TensorDictBase:
         """A ``[R, B]`` batch: row ``r`` holds run ``r``'s transitions, shaping current."""
-        x = self.x
-        if isinstance(x.buffer, HindsightReplay):
-            batch = x.buffer.sample()  # [R, B], a share relabelled: ("next", "env_reward") on the new goal
-            nxt = batch.get("next")
-            env_reward = nxt.get("env_reward")
-            nxt.set("reward", env_reward + nxt.get("shaping") if "shaping" in nxt.keys() else env_reward.clone())
-        else:
-            batch = x.buffer.sample().transpose(0, 1).contiguous()
-        if self.recompute:
-            recompute_shaping(batch, x.shaping)
-        with torch.no_grad():
-            batch.set("observation_norm", x.normalizer(policy_input(batch, x.obs_keys)))
-            batch.set(("next", "observation_norm"), x.normalizer(policy_input(batch, x.obs_keys, ("next",))))
-        return batch
+        return sample_batch(self.x, self.recompute)
 
     def _reseed(self, counter: int, test: bool = False) -> None:
         """Multi-goal envs: reseed every worker before rollout batch ``counter`` (test batches have
@@ -280,7 +146,7 @@ class OffPolicyTrainer:
             for k in ("loss_value", "loss_actor"):
                 if not bool(torch.isfinite(out[k])):
                     raise NonFiniteError(f"non-finite {k} ({out[k].item()}) at gradient step "
-                                         f"{self.stats.gradient_steps + 1}; the last good checkpoint is kept")
+                                         f"{self.stats.gradient_steps + 1}")
             x.actor_optimizer.zero_grad(set_to_none=True)
             x.critic_optimizer.zero_grad(set_to_none=True)
             (out["loss_value"] + out["loss_actor"]).backward()
@@ -305,7 +171,7 @@ class OffPolicyTrainer:
                 for i in range(self.test_rollouts):
                     self._reseed(self._epoch * self.test_rollouts + i, test=True)
                     td = x.env.rollout(x.max_steps, x.explore, auto_reset=True, break_when_any_done=False)
-                    stats = self._episode_stats(td)
+                    stats = episode_stats(td, x.runs, x.workers)
                     sums = stats if sums is None else {k: sums[k] + v for k, v in stats.items()}
                     self.stats.env_steps += self.n_envs * x.max_steps
         finally:
@@ -336,7 +202,7 @@ class OffPolicyTrainer:
             "actor_optimizer": x.actor_optimizer.state_dict(),
             "critic_optimizer": x.critic_optimizer.state_dict(),
             "buffer": self._buffer_checkpoint.save(),
-            "learned_potential": None if pot is None else {k: v.clone() for k, v in pot.named_buffers()},
+            "learned_potential": potential_state(pot),
         }
 
     def _restore(self, state: dict) -> tuple[int, int, dict | None, list]:
@@ -346,10 +212,7 @@ class OffPolicyTrainer:
         x.actor_optimizer.load_state_dict(state["actor_optimizer"])
         x.critic_optimizer.load_state_dict(state["critic_optimizer"])
         self._buffer_checkpoint.load(state["buffer"])
-        pot = self._learned_potential()
-        if pot is not None and state["learned_potential"] is not None:
-            for k, v in state["learned_potential"].items():
-                setattr(pot, k, v.clone())  # values and open segments (sized lazily: assigned, not copied)
+        restore_potential(self._learned_potential(), state["learned_potential"])
         self.epoch_log.rows = [dict(r) for r in state["epoch_log"]["rows"]]
         self.epoch_log.extra_columns = list(state["epoch_log"]["extra_columns"])
         saved = dict(state["stats"])
@@ -359,70 +222,81 @@ class OffPolicyTrainer:
         epoch, cycles_done = state["position"]
         return epoch, cycles_done, state["sums"], list(state["losses"])
 
-    # -- the loop --------------------------------------------------------------------------
+    # -- the loop (run_loop's steps: one cycle, or an epoch's end) ----------------------------
     def run(self, checkpointer: Checkpointer | None = None, resume: dict | None = None) -> EpochLog:
-        """Trains for ``epochs`` epochs; returns the epoch log.
-
-        With a ``checkpointer``, writes a checkpoint between cycles every ``interval_s`` seconds
-        and on SIGINT (then raises :class:`Interrupted`); ``resume`` is a loaded checkpoint to
-        continue from.
-        """
-        x = self.x
-        frames = self.n_envs * x.max_steps
-        self._t0, self._wall_before = time.perf_counter(), 0.0
-        collector = Collector(x.env, x.explore, frames_per_batch=frames, total_frames=-1, reset_at_each_iter=True)
-        start_epoch, start_cycle, sums, losses = 1, 0, None, []
+        """Trains for ``epochs`` epochs in :func:`~srs_torchrl.training.job_loop.run_loop` (with a
+        ``checkpointer``: a checkpoint between cycles every ``interval_s`` seconds and on SIGINT,
+        then :class:`Interrupted`); returns the epoch log. ``resume`` is a loaded checkpoint."""
         if resume is not None and checkpointer is None:
             raise ValueError("resuming needs the checkpointer of the job (its replay chunks are beside last.pt)")
-        checkpoint_cls = HindsightCheckpoint if isinstance(x.buffer, HindsightReplay) else BufferCheckpoint
-        self._buffer_checkpoint = None if checkpointer is None else checkpoint_cls(checkpointer.dir, x.buffer)
-        if resume is not None:
-            start_epoch, start_cycle, sums, losses = self._restore(resume)
-        bar = None
-        if self.progress:
-            from tqdm.auto import tqdm
-
-            bar = tqdm(total=self.epochs, initial=start_epoch - 1, unit="epoch", desc="epochs", mininterval=2.0)
-        batches = iter(collector)
-        try:
-            with catch_sigint(checkpointer is not None) as interrupted:
-                for epoch in range(start_epoch, self.epochs + 1):
-                    t_epoch, steps_epoch = time.perf_counter(), self.stats.env_steps
-                    first = start_cycle if epoch == start_epoch else 0
-                    if first == 0:
-                        sums, losses = None, []
-                    for cycle in range(first, self.cycles):
-                        t = time.perf_counter()
-                        for i in range(self.rollouts):
-                            self._reseed(((epoch - 1) * self.cycles + cycle) * self.rollouts + i)
-                            data = next(batches)
-                            stats = self._episode_stats(data)
-                            sums = stats if sums is None else {k: sums[k] + v for k, v in stats.items()}
-                            self._store(data)
-                            self.stats.env_steps += frames
-                            self.stats.train_env_steps += frames
-                        t1 = time.perf_counter()
-                        losses.append(self._learn())
-                        t2 = time.perf_counter()
-                        self.stats.rollout_s += t1 - t
-                        self.stats.learn_s += t2 - t1
-                        last_cycle = epoch == self.epochs and cycle == self.cycles - 1
-                        if checkpointer is not None and not last_cycle and (interrupted or checkpointer.due()):
-                            checkpointer.save(self.state_dict(epoch, cycle + 1, sums, losses))
-                            self._buffer_checkpoint.prune()
-                            if interrupted:
-                                raise Interrupted(f"interrupted in epoch {epoch} after cycle {cycle + 1}; "
-                                                  f"checkpoint in {checkpointer.path}")
-                    self._end_epoch(epoch, sums, losses, t_epoch, steps_epoch)
-                    if bar is not None:
-                        bar.update(1)
-                        bar.set_postfix(test_success=f"{float(self.epoch_log.rows[-1]['test_success_rate']):.2f}")
-        finally:
-            collector.shutdown(close_env=False)  # the caller owns the env
-            if bar is not None:
-                bar.close()
+        self._t0, self._wall_before = time.perf_counter(), 0.0
+        self._checkpointer = checkpointer
+        run_loop(self, checkpointer, resume)
         self.stats.wall_s = self._wall_before + time.perf_counter() - self._t0
         return self.epoch_log
+
+    def loop_open(self, resume):
+        x = self.x
+        self._frames = self.n_envs * x.max_steps
+        self._collector = Collector(x.env, x.explore, frames_per_batch=self._frames, total_frames=-1,
+                                    reset_at_each_iter=True)
+        checkpoint_cls = HindsightCheckpoint if isinstance(x.buffer, HindsightReplay) else BufferCheckpoint
+        ckpt = self._checkpointer
+        self._buffer_checkpoint = None if ckpt is None else checkpoint_cls(ckpt.dir, x.buffer)
+        self._pos, self._sums, self._losses = (1, 0), None, []
+        if resume is not None:
+            epoch, cycle, self._sums, self._losses = self._restore(resume)
+            self._pos = (epoch, cycle)
+        self._batches = iter(self._collector)
+        self._t_epoch, self._steps_epoch = time.perf_counter(), self.stats.env_steps
+
+    def progress_bar(self) -> dict:
+        return dict(total=self.epochs, initial=self._pos[0] - 1, unit="epoch", desc="epochs")
+
+    def loop_step(self) -> bool:
+        epoch, cycle = self._pos
+        if cycle == self.cycles:  # the epoch's end: its test episodes, its row of the log
+            self._end_epoch(epoch, self._sums, self._losses, self._t_epoch, self._steps_epoch)
+            if self.bar is not None:
+                self.bar.update(1)
+                self.bar.set_postfix(test_success=f"{float(self.epoch_log.rows[-1]['test_success_rate']):.2f}")
+            self._pos, self._sums, self._losses = (epoch + 1, 0), None, []
+            self._t_epoch, self._steps_epoch = time.perf_counter(), self.stats.env_steps
+            return epoch == self.epochs
+        t = time.perf_counter()
+        for i in range(self.rollouts):
+            self._reseed(((epoch - 1) * self.cycles + cycle) * self.rollouts + i)
+            data = next(self._batches)
+            stats = episode_stats(data, self.x.runs, self.x.workers)
+            self._sums = stats if self._sums is None else {k: self._sums[k] + v for k, v in stats.items()}
+            store_rollouts(self.x, data, self.recompute)
+            self.stats.env_steps += self._frames
+            self.stats.train_env_steps += self._frames
+        t1 = time.perf_counter()
+        self._losses.append(self._learn())
+        self.stats.rollout_s += t1 - t
+        self.stats.learn_s += time.perf_counter() - t1
+        self._pos = (epoch, cycle + 1)
+        return False
+
+    def may_checkpoint(self) -> bool:
+        """Between cycles (not after an epoch's end), and not after the job's last cycle."""
+        epoch, cycle = self._pos
+        return 0 < cycle and not (epoch == self.epochs and cycle == self.cycles)
+
+    def checkpoint_state(self) -> dict:
+        epoch, cycle = self._pos
+        return self.state_dict(epoch, cycle, self._sums, self._losses)
+
+    def after_checkpoint(self) -> None:
+        self._buffer_checkpoint.prune()
+
+    def position(self) -> str:
+        epoch, cycle = self._pos
+        return f"in epoch {epoch} after cycle {cycle}"
+
+    def loop_close(self) -> None:
+        self._collector.shutdown(close_env=False)  # the caller owns the env
 
     def _end_epoch(self, epoch: int, sums: dict, losses: list, t_epoch: float, steps_epoch: int) -> None:
         """The epoch's test episodes, then its row of the log and its TensorBoard scalars."""

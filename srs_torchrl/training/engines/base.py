@@ -7,8 +7,9 @@ from dataclasses import dataclass, field
 
 import torch
 
-from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError, catch_sigint
+from srs_torchrl.training.checkpoint import Checkpointer, NonFiniteError
 from srs_torchrl.training.episode_log import EpisodeLog
+from srs_torchrl.training.job_loop import LoopSteps, potential_state, restore_potential, run_loop
 
 __all__ = ["OnPolicyEngine", "EpisodeStats", "check_finite", "check_parameters_finite", "first_nonfinite"]
 
@@ -61,7 +62,7 @@ def check_parameters_finite(module: torch.nn.Module, when: str) -> None:
             raise NonFiniteError(f"non-finite learner parameter {name} in run {run} ({when})")
 
 
-class OnPolicyEngine:
+class OnPolicyEngine(LoopSteps):
     """Runs every env of the batch until each has learned for exactly ``episodes`` episodes.
 
     Subclasses implement ``_open(resume)`` (build the loop state, or restore it),
@@ -93,7 +94,6 @@ class OnPolicyEngine:
         self.n_envs = experiment.env.batch_size.numel()
         self.episode_log = EpisodeLog(experiment.series_labels, self.episodes)
         self.stats = EpisodeStats()
-        self._bar = None
         self._logged_filled = torch.zeros(self.n_envs, dtype=torch.long)
 
     # -- to implement --------------------------------------------------------------------------
@@ -132,7 +132,7 @@ class OnPolicyEngine:
             "loss": self.x.loss.state_dict(),
             "policy": self.x.policy.state_dict(),
             "optimizer": self.x.optimizer.state_dict(),
-            "learned_potential": None if pot is None else {k: v.clone() for k, v in pot.named_buffers()},
+            "learned_potential": potential_state(pot),
             "stats": {"env_steps": self.stats.env_steps, "iterations": self.stats.iterations,
                       "wall_s": self._wall_before + time.perf_counter() - self._t0},
             **self.engine_state(),
@@ -145,10 +145,7 @@ class OnPolicyEngine:
         self.x.loss.load_state_dict(state["loss"])
         self.x.policy.load_state_dict(state["policy"])
         self.x.optimizer.load_state_dict(state["optimizer"])
-        pot = self.learned_potential()
-        if pot is not None and state.get("learned_potential") is not None:
-            for k, v in state["learned_potential"].items():
-                setattr(pot, k, v.clone())  # values and open segments (sized lazily: assigned, not copied)
+        restore_potential(self.learned_potential(), state.get("learned_potential"))
         self.episode_log.load_state_dict(state["episode_log"])
         self._logged_filled = self.episode_log.filled.clone()
         self.stats.env_steps = state["stats"]["env_steps"]
@@ -158,56 +155,12 @@ class OnPolicyEngine:
         torch.set_rng_state(state["torch_rng"])  # last: building the loop state may have drawn from it
 
     def run(self, checkpointer: Checkpointer | None = None, resume: dict | None = None) -> EpisodeLog:
-        """Trains until every run has its episodes; returns the episode log.
-
-        With a ``checkpointer``, writes a checkpoint every ``interval_s`` seconds and on SIGINT
-        (then raises :class:`Interrupted`). ``resume`` is a loaded checkpoint to continue from.
-        """
+        """Trains until every run has its episodes (in :func:`~srs_torchrl.training.job_loop.run_loop`:
+        checkpoints every ``interval_s`` seconds and on SIGINT, then :class:`Interrupted`); returns
+        the episode log. ``resume`` is a loaded checkpoint to continue from."""
         self._t0 = time.perf_counter()
         self._wall_before = 0.0
-        self._open(resume)
-        if resume is not None:
-            self.load_state_dict(resume)
-        with catch_sigint(checkpointer is not None) as interrupted:
-            if self.progress:
-                from tqdm.auto import tqdm
-
-                self._bar = tqdm(total=self.n_envs * self.episodes, initial=self.episode_log.num_rows, unit="ep",
-                                 desc="episodes", smoothing=0.05, mininterval=2.0)
-            self._t_log, self._steps_at_log = time.perf_counter(), self.stats.env_steps
-            self._iterations_at_log = self.stats.iterations
-            self._t_loop, self._steps0, self._full_batch = time.perf_counter(), self.stats.env_steps, None
-            try:
-                while not self._iterate():
-                    self.stats.iterations += 1
-                    if self._full_batch is None and self.active_runs() < self.n_envs:
-                        self._full_batch = (time.perf_counter() - self._t_loop, self.stats.env_steps - self._steps0)
-                    # Every log_interval iterations (an engine may do several batched steps per
-                    # call), at most every MIN_LOG_S.
-                    if (self.logger is not None and self.stats.iterations - self._iterations_at_log >= self.log_interval
-                            and time.perf_counter() - self._t_log >= self.MIN_LOG_S):
-                        self._log_scalars()
-                    if checkpointer is not None and (interrupted or checkpointer.due()):
-                        # Every parameter, as often as checkpoints (the steps check what they use).
-                        check_parameters_finite(self.x.loss, f"after {self.stats.env_steps} env steps")
-                        checkpointer.save(self.state_dict())
-                        if interrupted:
-                            raise Interrupted(f"interrupted after {self.stats.env_steps} env steps; checkpoint in "
-                                              f"{checkpointer.path}")
-                self.stats.iterations += 1
-                # A job never ends normally with NaN or infinite weights, whatever its engine.
-                check_parameters_finite(self.x.loss, "at the end of the job")
-                if self.logger is not None:
-                    self._log_scalars()
-            except NonFiniteError as e:  # say what is left: the last checkpoint, written before the bad value
-                kept = checkpointer is not None and checkpointer.path.exists()
-                raise NonFiniteError(f"{e}; " + (f"the last good checkpoint is kept ({checkpointer.path})" if kept
-                                                 else "no checkpoint had been written yet")) from None
-            finally:
-                self._close()
-                if self._bar is not None:
-                    self._bar.close()
-                    self._bar = None
+        run_loop(self, checkpointer, resume)
         self.stats.wall_s = self._wall_before + time.perf_counter() - self._t0
         loop_s, loop_steps = time.perf_counter() - self._t_loop, self.stats.env_steps - self._steps0
         full_s, full_steps = self._full_batch or (loop_s, loop_steps)
@@ -218,14 +171,58 @@ class OnPolicyEngine:
                                     tail_ratio=loop_s / (loop_steps / full_sps))
         return self.episode_log
 
+    # -- the steps of the job loop -------------------------------------------------------------
+    def loop_open(self, resume):
+        self._open(resume)
+        if resume is not None:
+            self.load_state_dict(resume)
+        self._t_log, self._steps_at_log = time.perf_counter(), self.stats.env_steps
+        self._iterations_at_log = self.stats.iterations
+        self._t_loop, self._steps0, self._full_batch = time.perf_counter(), self.stats.env_steps, None
+
+    def progress_bar(self) -> dict:
+        return dict(total=self.n_envs * self.episodes, initial=self.episode_log.num_rows, unit="ep", desc="episodes",
+                    smoothing=0.05)
+
+    def loop_step(self) -> bool:
+        done = self._iterate()
+        self.stats.iterations += 1
+        if done:
+            return True
+        if self._full_batch is None and self.active_runs() < self.n_envs:
+            self._full_batch = (time.perf_counter() - self._t_loop, self.stats.env_steps - self._steps0)
+        # Every log_interval iterations (an engine may do several batched steps per call), at
+        # most every MIN_LOG_S.
+        if (self.logger is not None and self.stats.iterations - self._iterations_at_log >= self.log_interval
+                and time.perf_counter() - self._t_log >= self.MIN_LOG_S):
+            self._log_scalars()
+        return False
+
+    def checkpoint_state(self) -> dict:
+        # Every parameter, as often as checkpoints (the steps check what they use).
+        check_parameters_finite(self.x.loss, f"after {self.stats.env_steps} env steps")
+        return self.state_dict()
+
+    def position(self) -> str:
+        return f"after {self.stats.env_steps} env steps"
+
+    def loop_finish(self) -> None:
+        # A job never ends normally with NaN or infinite weights, whatever its engine.
+        check_parameters_finite(self.x.loss, "at the end of the job")
+        if self.logger is not None:
+            self._log_scalars()
+
+    def loop_close(self) -> None:
+        self._close()
+
     def active_runs(self) -> int:
         """How many runs the engine still steps (a fused engine drops the finished ones)."""
         idx = getattr(self, "idx", None)
         return self.n_envs if idx is None else int(idx.shape[0])
 
     def _episodes_ended(self, count: int) -> None:
-        if self._bar is not None:
-            self._bar.update(count)
+        if self.bar is not None:
+            self.bar.update(count)
 
     def _observe_td(self, td_abs: torch.Tensor) -> None:
         """Adds learned transitions' absolute TD errors to the logged mean (when logging)."""

@@ -24,7 +24,8 @@ from srs_torchrl.agents.ddpg import BaselinesDDPGLoss, ObservationNormalizer, dd
 from srs_torchrl.shaping import BoxAchiever, SubgoalShaping, make_potential
 from srs_torchrl.shaping.box_subgoals import BoxSubgoals, paper_box_subgoal_file, random_box_subgoals, \
     read_box_subgoals
-from srs_torchrl.training.offpolicy import OffPolicyExperiment, make_replay_buffer
+from srs_torchrl.training.offpolicy import OffPolicyExperiment
+from srs_torchrl.training.replay import make_replay_buffer
 
 __all__ = ["build_box_subgoals", "build_fetch_experiment", "clip_range", "describe_box_subgoals", "FETCH_OBS_DIMS"]
 

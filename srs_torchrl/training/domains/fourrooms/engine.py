@@ -124,13 +124,17 @@ class FusedSARSAEngine(FusedEngine):
         self.base.rng.set_state(state["env_rng"])
 
     # -- one step --------------------------------------------------------------------------------
-    def _kernel(self, table, idx, centres, valid, successors, s, a, node, count, phi, steps, ep_ret, ep_env_ret,
-                u_slip, shift, u_next, u_fresh):
+    def _kernel(self, table, idx, rows, loop, draws):
         """One env step, its shaping, the next actions and the SARSA TD error of every run in the batch.
 
         Everything that changes during a job is an argument (what changes when runs leave the
-        batch, too), so that ``torch.compile`` traces it once."""
+        batch, too), so that ``torch.compile`` traces it once: the shaping's ``rows`` (centres,
+        valid, successors), the ``loop`` tensors (s, a, node, count, phi, steps, returns) and the
+        step's ``draws`` (slip u and shift, the uniforms of a_{t+1} and of a fresh a')."""
         base = self.base
+        centres, valid, successors = rows
+        s, a, node, count, phi, steps, ep_ret, ep_env_ret = loop
+        u_slip, shift, u_next, u_fresh = draws
         if u_slip is not None:
             u_slip, shift = u_slip[idx], shift[idx]
         u_next, u_fresh = u_next[idx], u_fresh[idx]
@@ -171,9 +175,9 @@ class FusedSARSAEngine(FusedEngine):
         u_fresh = torch.rand(n, self.base.n_actions)
         table = self.qtable.table.detach()
         (s_next, a_next, node, count, phi_next, steps, ep_ret, ep_env_ret, shaped, td, q_new, terminated, done,
-         flags) = self.kernel(table, idx, self.centres, self.valid, self.successors, self.s, self.a, self.node,
-                              self.count, self.phi, self.steps, self.ep_ret, self.ep_env_ret, u_slip, shift, u_next,
-                              u_fresh)
+         flags) = self.kernel(table, idx, (self.centres, self.valid, self.successors),
+                              (self.s, self.a, self.node, self.count, self.phi, self.steps, self.ep_ret,
+                               self.ep_env_ret), (u_slip, shift, u_next, u_fresh))
         any_done, nonfinite = flags.tolist()
         if nonfinite:  # the runs' 1-based env step: every run in the batch made the job's iterations
             check_finite([("reward", shaped), ("td_error", td), ("Q value after the update", q_new)], idx,

@@ -33,7 +33,6 @@ instead of float32 ones, another sampler).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -47,6 +46,9 @@ from srs_torchrl.jit import njit, numba_available
 from srs_torchrl.shaping.achievers import radius_hit_one
 from srs_torchrl.shaping.potentials import POTENTIAL_KINDS, potential_one
 from srs_torchrl.shaping.transform import advance_one, may_count_one, shaping_term_one
+from srs_torchrl.training.domains.pinball.arrays import (  # noqa: F401  (the kernel's argument types)
+    ACDraws, ACLoop, FourierStart, PinballPhysics, RadiusShaping,
+)
 from srs_torchrl.training.engines.kernel_out import (
     OUT_BATCHED, OUT_EPISODES, OUT_STEPS, OUT_TD_SUM, record_failure,
 )
@@ -92,79 +94,6 @@ def numba_kernel_unsupported(engine) -> str | None:
         if sh.num_subgoals > 62:
             return "more than 62 subgoals"
     return None
-
-
-class ACLoop(NamedTuple):
-    """The loop state of the runs in the batch (slot ``i`` is env ``idx[i]``), updated in place."""
-
-    idx: np.ndarray
-    theta: np.ndarray  # [n_envs, F, A] actor weights (float32)
-    w: np.ndarray  # [n_envs, F, A or 1] critic weights
-    s: np.ndarray  # [m, 4] ball state
-    a: np.ndarray  # [m] the action to execute
-    feat: np.ndarray  # [m, F] features of s (float64)
-    node: np.ndarray
-    count: np.ndarray
-    phi: np.ndarray
-    steps: np.ndarray
-    ep_ret: np.ndarray
-    ep_env_ret: np.ndarray
-    episodes_done: np.ndarray
-
-
-class ACDraws(NamedTuple):
-    """A block's random numbers, ``[m, K]`` by slot: the action noise's uniform and random action,
-    and ``[m, K, 2]`` the policy's uniforms (``a'`` at the stream's next state, a fresh ``a'``)."""
-
-    u_noise: np.ndarray
-    rand_act: np.ndarray
-    u_pol: np.ndarray
-
-
-class PinballPhysics(NamedTuple):
-    """``PinballEnv`` as the kernel needs it (its ``PinballKernel`` arrays, reward, noise, time limit)."""
-
-    effects: np.ndarray
-    bbox: np.ndarray
-    edges: np.ndarray
-    n_edges: np.ndarray
-    r: float
-    tx: float
-    ty: float
-    tr: float
-    paper_reward: bool
-    noise: float
-    max_steps: int  # 0: none
-
-
-class RadiusShaping(NamedTuple):
-    """``SubgoalShaping`` with a radius achiever and a fixed potential, as arrays (``on`` False: none)."""
-
-    on: bool
-    centres: np.ndarray  # [rows, K, d] float32
-    radius2: np.ndarray  # [rows, K]
-    valid: np.ndarray
-    successors: np.ndarray
-    requires: np.ndarray
-    partial: bool
-    indices: np.ndarray  # the observation dims the achiever compares
-    pot_kind: int  # POTENTIAL_KINDS
-    eta: float
-    gamma: float
-    zero_terminal: bool
-    node0: np.ndarray  # [n_envs] the reset state's history
-    count0: np.ndarray
-    phi0: np.ndarray
-
-
-class FourierStart(NamedTuple):
-    """The Fourier basis (``low``, ``scale``, ``order``) and the reset state with its features."""
-
-    low: np.ndarray
-    scale: np.ndarray
-    order: int
-    start_state: np.ndarray
-    start_feat: np.ndarray
 
 
 @njit
