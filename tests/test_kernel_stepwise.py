@@ -79,7 +79,7 @@ def forcing_u(logits: np.ndarray, action: int) -> float:
 
 def numba_step(engine, a_next, a_fresh) -> None:
     """One step of every run through ``ac_block``, its two policy draws forced."""
-    loop, sh = engine.numba_loop(), engine._shaping
+    loop, rc, sh = engine.numba_loop(), engine.numba_counters(), engine._shaping
     m = loop.idx.shape[0]
     u_pol = np.zeros((m, 1, 2))
     n_f = loop.feat.shape[1]
@@ -91,12 +91,12 @@ def numba_step(engine, a_next, a_fresh) -> None:
         fnext = np.empty(n_f)
         nk.fourier_features(np.array([qx, qy, qvx, qvy]), engine._basis.low, engine._basis.scale,
                             engine._basis.order, fnext, *scratch)
-        done = reached or loop.steps[i] + 1 >= MAX_STEPS
+        done = reached or rc.steps[i] + 1 >= MAX_STEPS
         stream = engine._basis.start_feat if done else fnext
         u_pol[i, 0, 0] = forcing_u(stream @ th, int(a_next[i]))
         u_pol[i, 0, 1] = forcing_u(fnext @ th, int(a_fresh[i]))
     out = np.zeros(OUT_SIZE)
-    nk.ac_block(1, engine.episodes, loop, nk.ACDraws(np.zeros((m, 0)), np.zeros((m, 0), np.int64), u_pol),
+    nk.ac_block(1, engine.episodes, loop, rc, nk.ACDraws(np.zeros((m, 0)), np.zeros((m, 0), np.int64), u_pol),
                 engine._phys, sh, engine._basis, engine._rates, engine.episode_log.arrays(), out)
     assert out[OUT_ERROR] == 0
 

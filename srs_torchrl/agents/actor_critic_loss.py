@@ -12,7 +12,7 @@ from torchrl.objectives import LossModule
 
 from srs_torchrl.agents.linear_actor_critic import PrecomputedGradient, linear_actor_critic_gradients
 from srs_torchrl.agents.sarsa_loss import td0_target
-from srs_torchrl.agents.td0 import TD0TargetMixin
+from srs_torchrl.agents.td0 import TD0Keys, TD0TargetMixin
 
 __all__ = ["AC_VARIANTS", "ActorCriticLoss"]
 
@@ -69,30 +69,19 @@ class ActorCriticLoss(TD0TargetMixin, LossModule):
     """
 
     @dataclass
-    class _AcceptedKeys:
-        """Tensordict keys read or written by the loss; change them with ``set_keys``.
+    class _AcceptedKeys(TD0Keys):
+        """Tensordict keys read or written by the loss: those of every TD(0) loss
+        (:class:`~srs_torchrl.agents.td0.TD0Keys`) and the critic's; change them with ``set_keys``.
 
         Attributes:
-            observation: state entry (and ``("next", observation)``), the modules' input.
-            action: action entry; the executed next action is read at ``("next", action)``.
-            reward: reward entry under ``"next"``.
-            terminated: termination entry under ``"next"``.
             action_value: the critic's ``Q(s, .)`` output (``paper``).
             value: the critic's ``V(s)`` output (``advantage``).
             features: the critic's feature output (its norm scales the step with ``normalize_step``).
-            priority: where the absolute TD error is written.
-            mask: optional bool entry; transitions where it is False do not contribute.
         """
 
-        observation: NestedKey = "observation"
-        action: NestedKey = "action"
-        reward: NestedKey = "reward"
-        terminated: NestedKey = "terminated"
         action_value: NestedKey = "action_value"
         value: NestedKey = "state_value"
         features: NestedKey = "features"
-        priority: NestedKey = "td_error"
-        mask: NestedKey = "learn_mask"
 
     tensor_keys: _AcceptedKeys
     default_keys = _AcceptedKeys

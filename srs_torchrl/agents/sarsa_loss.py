@@ -7,11 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
-from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
 from srs_torchrl.agents.qtable import QTable
-from srs_torchrl.agents.td0 import TD0TargetMixin
+from srs_torchrl.agents.td0 import TD0Keys, TD0TargetMixin
 from srs_torchrl.jit import njit
 
 __all__ = ["SARSALoss", "SARSA_TARGETS", "sgd_step_one", "softmax_mean_one", "td0_target", "td0_target_one"]
@@ -96,25 +95,9 @@ class SARSALoss(TD0TargetMixin, LossModule):
     """
 
     @dataclass
-    class _AcceptedKeys:
-        """Tensordict keys read by the loss; change them with ``set_keys``.
-
-        Attributes:
-            observation: state entry (and ``("next", observation)``).
-            action: action entry; the executed next action is read at ``("next", action)``.
-            reward: reward entry under ``"next"``.
-            terminated: termination entry under ``"next"``.
-            priority: where the absolute TD error is written.
-            mask: optional bool entry; transitions where it is False do not contribute (a run
-                that has used up its episode budget stops learning).
-        """
-
-        observation: NestedKey = "observation"
-        action: NestedKey = "action"
-        reward: NestedKey = "reward"
-        terminated: NestedKey = "terminated"
-        priority: NestedKey = "td_error"
-        mask: NestedKey = "learn_mask"
+    class _AcceptedKeys(TD0Keys):
+        """Tensordict keys read by the loss (:class:`~srs_torchrl.agents.td0.TD0Keys`); change them
+        with ``set_keys``."""
 
     tensor_keys: _AcceptedKeys
     default_keys = _AcceptedKeys

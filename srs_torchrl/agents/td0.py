@@ -1,9 +1,35 @@
 """The one-step (TD(0)) target's discount, shared by this package's loss modules."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+from tensordict.utils import NestedKey
 from torchrl.objectives.utils import ValueEstimators
 
-__all__ = ["TD0TargetMixin"]
+__all__ = ["TD0Keys", "TD0TargetMixin"]
+
+
+@dataclass
+class TD0Keys:
+    """The tensordict keys every TD(0) loss of this package reads or writes (a loss's
+    ``_AcceptedKeys`` extends them); change them with ``set_keys``.
+
+    Attributes:
+        observation: state entry (and ``("next", observation)``), the modules' input.
+        action: action entry; the executed next action is read at ``("next", action)``.
+        reward: reward entry under ``"next"``.
+        terminated: termination entry under ``"next"``.
+        priority: where the absolute TD error is written.
+        mask: optional bool entry; transitions where it is False do not contribute (a run that
+            has used up its episode budget stops learning).
+    """
+
+    observation: NestedKey = "observation"
+    action: NestedKey = "action"
+    reward: NestedKey = "reward"
+    terminated: NestedKey = "terminated"
+    priority: NestedKey = "td_error"
+    mask: NestedKey = "learn_mask"
 
 
 class TD0TargetMixin:

@@ -1,9 +1,21 @@
-"""The value checks every domain's spec shares (one rule each)."""
+"""What every domain's spec shares: its common fields and the value checks (one rule each)."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
-__all__ = ["finite_rate"]
+__all__ = ["EpisodeSpec", "episode_fields", "finite_rate"]
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """The fields of every episode-budget spec (a domain's spec adds its learner's and env's)."""
+
+    n_envs: int  # runs x series: one env per independent run
+    episodes: int
+    max_steps: int | None  # the time limit (a truncation)
+    gamma: float
+    device: str
 
 
 def finite_rate(key: str, value) -> float:
@@ -13,3 +25,9 @@ def finite_rate(key: str, value) -> float:
     if not math.isfinite(v) or v < 0:
         raise ValueError(f"{key}={value}: expected a finite number >= 0")
     return v
+
+
+def episode_fields(cfg, n_envs: int) -> dict:
+    """The :class:`EpisodeSpec` fields of a config (``n_envs``: its envs, one per independent run)."""
+    return dict(n_envs=n_envs, episodes=int(cfg.episodes) if cfg.episodes is not None else 0,
+                max_steps=cfg.env.max_steps, gamma=finite_rate("agent.gamma", cfg.agent.gamma), device=str(cfg.device))

@@ -8,7 +8,7 @@ from torchrl.envs import RewardSum
 from srs_torchrl.shaping.transform import SubgoalShaping, advance_subgoals, shaping_term
 from srs_torchrl.training.engines.base import OnPolicyEngine
 from srs_torchrl.training.engines.kernel_out import (
-    OUT_BATCHED, OUT_EPISODES, OUT_STEPS, OUT_TD_SUM, raise_failure,
+    OUT_BATCHED, OUT_EPISODES, OUT_STEPS, OUT_TD_SUM, RunCounters, raise_failure,
 )
 
 __all__ = ["FusedEngine", "KERNELS", "common_unsupported", "env_transform", "resolve_kernel"]
@@ -168,13 +168,7 @@ class FusedEngine(OnPolicyEngine):
             self.node, self.count = torch.where(done, zero, node), torch.where(done, zero, count)
             self.phi = phi_next
         self.episodes_done = self.episodes_done + done.long()
-        keep = self.episodes_done < self.episodes
-        if bool(keep.all()):
-            return False
-        if not bool(keep.any()):
-            return True
-        self.keep_runs(keep)
-        return False
+        return self.drop_finished()
 
     def _after_block(self, out, names: dict) -> bool:
         """The bookkeeping after a numba kernel's block (its ``out``, :mod:`.kernel_out`): stats,
@@ -187,6 +181,10 @@ class FusedEngine(OnPolicyEngine):
         self._episodes_ended(int(out[OUT_EPISODES]))
         raise_failure(out, names, self.idx, self.stats.iterations)
         self.stats.iterations += max(int(out[OUT_BATCHED]), 1) - 1  # batched steps (the loop adds the last one)
+        return self.drop_finished()
+
+    def drop_finished(self) -> bool:
+        """Drops the runs that have their budget from the batch; True when no run is left."""
         keep = self.episodes_done < self.episodes
         if bool(keep.all()):
             return False
@@ -194,6 +192,22 @@ class FusedEngine(OnPolicyEngine):
             return True
         self.keep_runs(keep)
         return False
+
+    def numba_counters(self) -> RunCounters:
+        """The loop's episode counters as the numba kernels' :class:`RunCounters` (numpy views)."""
+        return RunCounters(self.node.numpy(), self.count.numpy(), self.phi.numpy(), self.steps.numpy(),
+                           self.ep_ret.numpy(), self.ep_env_ret.numpy(), self.episodes_done.numpy())
+
+    def after_step(self, td, any_done, done, terminated, next_episode) -> bool:
+        """The end of a torch kernel's step: the logged TD errors, the env steps, then the episodes
+        that ended (``next_episode``: steps, returns, node, count and Phi after the step)."""
+        if self.logger is not None:
+            self._observe_td(td.abs())
+        self.stats.env_steps += self.idx.numel()
+        if not any_done:
+            self.continue_episodes(*next_episode)
+            return False
+        return self.end_episodes(done, terminated, *next_episode)
 
     def keep_runs(self, keep: torch.Tensor) -> None:
         """Drops the runs of the batch where ``keep`` is False: every loop tensor of ``STATE``

@@ -8,11 +8,15 @@ So every engine names the same failure: the run's 1-based env step and the run.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
+
 from srs_torchrl.jit import njit
 from srs_torchrl.training.checkpoint import NonFiniteError
 
 __all__ = ["OUT_BATCHED", "OUT_EPISODES", "OUT_ERROR", "OUT_SIZE", "OUT_SLOT", "OUT_STEP", "OUT_STEPS", "OUT_TD_SUM",
-           "OUT_VALUE", "record_failure", "raise_failure"]
+           "OUT_VALUE", "RunCounters", "record_failure", "raise_failure"]
 
 OUT_STEPS = 0     # env steps learned in the block
 OUT_EPISODES = 1  # episodes ended
@@ -23,6 +27,19 @@ OUT_SLOT = 5      # its slot in the batch
 OUT_STEP = 6      # its step in the block (0-based)
 OUT_VALUE = 7     # the value
 OUT_SIZE = 8
+
+
+class RunCounters(NamedTuple):
+    """The per-slot episode counters every kernel updates in place (numpy views of the engine's
+    loop tensors): the shaping state, the episode's steps and returns, the episodes done."""
+
+    node: np.ndarray
+    count: np.ndarray
+    phi: np.ndarray
+    steps: np.ndarray
+    ep_ret: np.ndarray
+    ep_env_ret: np.ndarray
+    episodes_done: np.ndarray
 
 
 @njit

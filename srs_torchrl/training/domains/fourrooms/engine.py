@@ -183,14 +183,8 @@ class FusedSARSAEngine(FusedEngine):
             check_finite([("reward", shaped), ("td_error", td), ("Q value after the update", q_new)], idx,
                          self.stats.iterations + 1)
         table.index_put_((idx, self.s, self.a), q_new)  # = one SGD step on SARSALoss: Q(s, a) + lr * td
-        if self.logger is not None:
-            self._observe_td(td.abs())
-        self.stats.env_steps += idx.numel()
         self.s, self.a = s_next, a_next
-        if not any_done:
-            self.continue_episodes(steps, ep_ret, ep_env_ret, node, count, phi_next)
-            return False
-        return self.end_episodes(done, terminated, steps, ep_ret, ep_env_ret, node, count, phi_next)
+        return self.after_step(td, any_done, done, terminated, (steps, ep_ret, ep_env_ret, node, count, phi_next))
 
     def _iterate_numba(self) -> bool:
         """A block of :attr:`BLOCK` steps of every run in the batch (:func:`sarsa_numba.sarsa_block`)."""
@@ -204,14 +198,12 @@ class FusedSARSAEngine(FusedEngine):
         u_act = torch.rand(k, 2, n, base.n_actions)  # = k steps of two torch.rand(n, 4)
         # The noise of the runs in the batch only (a job's tail costs the runs still learning).
         g_act = gumbel_noise(u_act if self.idx.numel() == n else u_act[:, :, self.idx])
-        loop = sarsa_numba.SarsaLoop(
-            self.idx.numpy(), self.qtable.table.detach().numpy(), self.s.numpy(), self.a.numpy(), self.node.numpy(),
-            self.count.numpy(), self.phi.numpy(), self.steps.numpy(), self.ep_ret.numpy(), self.ep_env_ret.numpy(),
-            self.episodes_done.numpy())
+        loop = sarsa_numba.SarsaLoop(self.idx.numpy(), self.qtable.table.detach().numpy(), self.s.numpy(),
+                                     self.a.numpy())
+        draws = sarsa_numba.SarsaDraws(u_slip.numpy(), shift.numpy(), g_act.numpy())
         out = np.zeros(OUT_SIZE)
-        sarsa_numba.sarsa_block(k, self.episodes, loop, sarsa_numba.SarsaDraws(u_slip.numpy(), shift.numpy(),
-                                                                                g_act.numpy()),
-                                self._env, self._tables, self._rates, self.episode_log.arrays(), out)
+        sarsa_numba.sarsa_block(k, self.episodes, loop, self.numba_counters(), draws, self._env, self._tables,
+                                self._rates, self.episode_log.arrays(), out)
         if out[OUT_ERROR] == sarsa_numba.COUNT_OVERFLOW:
             raise RuntimeError(f"run {int(self.idx[int(out[OUT_SLOT])])} counted more subgoals than its series has: "
                                "the series' graph has a cycle (a bug: SubgoalSeries builds acyclic ones)")

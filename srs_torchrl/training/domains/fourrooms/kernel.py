@@ -52,19 +52,13 @@ COUNT_OVERFLOW = 4  # a run counted more subgoals than its series has (a cyclic 
 
 
 class SarsaLoop(NamedTuple):
-    """The loop state of the runs in the batch (slot ``i`` is env ``idx[i]``), updated in place."""
+    """The loop state of the runs in the batch (slot ``i`` is env ``idx[i]``) besides their
+    :class:`~srs_torchrl.training.engines.kernel_out.RunCounters`, updated in place."""
 
     idx: np.ndarray
     table: np.ndarray  # [n_envs, S, A] the Q table (float32)
     s: np.ndarray
     a: np.ndarray
-    node: np.ndarray
-    count: np.ndarray
-    phi: np.ndarray
-    steps: np.ndarray
-    ep_ret: np.ndarray
-    ep_env_ret: np.ndarray
-    episodes_done: np.ndarray
 
 
 class SarsaDraws(NamedTuple):
@@ -125,7 +119,7 @@ def torch_add_fuses() -> bool:
 
 
 @njit
-def sarsa_block(n_steps, budget, lp, dr, env, sh, rates, log, out):  # pragma: no cover - compiled
+def sarsa_block(n_steps, budget, lp, rc, dr, env, sh, rates, log, out):  # pragma: no cover - compiled
     """Up to ``n_steps`` steps of every run in the batch, in place; ``out``: the layout of
     :mod:`.kernel_out` (a non-finite value stops its run before its update is written)."""
     g32 = np.float32(rates.gamma)
@@ -135,12 +129,12 @@ def sarsa_block(n_steps, budget, lp, dr, env, sh, rates, log, out):  # pragma: n
     limit = n_steps
     for i in range(lp.idx.shape[0]):
         r = lp.idx[i]
-        if lp.episodes_done[i] >= budget:
+        if rc.episodes_done[i] >= budget:
             continue
         row = sh.row_of[r]
         si, ai = lp.s[i], lp.a[i]
-        vi, ci, pi = lp.node[i], lp.count[i], lp.phi[i]
-        st, er, eer = lp.steps[i], lp.ep_ret[i], lp.ep_env_ret[i]
+        vi, ci, pi = rc.node[i], rc.count[i], rc.phi[i]
+        st, er, eer = rc.steps[i], rc.ep_ret[i], rc.ep_env_ret[i]
         q = lp.table[r]
         k = 0
         while k < limit:
@@ -192,9 +186,9 @@ def sarsa_block(n_steps, budget, lp, dr, env, sh, rates, log, out):  # pragma: n
             out[OUT_STEPS] += 1.0
             k += 1
             if done:
-                e = lp.episodes_done[i]
+                e = rc.episodes_done[i]
                 write_episode(log, r, e, st, term, eer, er, c2 if sh.on else 0)
-                lp.episodes_done[i] = e + 1
+                rc.episodes_done[i] = e + 1
                 out[OUT_EPISODES] += 1.0
                 st, er, eer = 0, zero, zero
                 if sh.on:
@@ -208,7 +202,7 @@ def sarsa_block(n_steps, budget, lp, dr, env, sh, rates, log, out):  # pragma: n
                 vi, ci, pi = v2, c2, p2
                 si, ai = s_next, a_next
         lp.s[i], lp.a[i] = si, ai
-        lp.node[i], lp.count[i], lp.phi[i] = vi, ci, pi
-        lp.steps[i], lp.ep_ret[i], lp.ep_env_ret[i] = st, er, eer
+        rc.node[i], rc.count[i], rc.phi[i] = vi, ci, pi
+        rc.steps[i], rc.ep_ret[i], rc.ep_env_ret[i] = st, er, eer
         if k > out[OUT_BATCHED]:
             out[OUT_BATCHED] = k

@@ -10,7 +10,8 @@ __all__ = ["ACDraws", "ACLoop", "FourierStart", "PinballPhysics", "RadiusShaping
 
 
 class ACLoop(NamedTuple):
-    """The loop state of the runs in the batch (slot ``i`` is env ``idx[i]``), updated in place."""
+    """The loop state of the runs in the batch (slot ``i`` is env ``idx[i]``) besides their
+    :class:`~srs_torchrl.training.engines.kernel_out.RunCounters`, updated in place."""
 
     idx: np.ndarray
     theta: np.ndarray  # [n_envs, F, A] actor weights (float32)
@@ -18,13 +19,6 @@ class ACLoop(NamedTuple):
     s: np.ndarray  # [m, 4] ball state
     a: np.ndarray  # [m] the action to execute
     feat: np.ndarray  # [m, F] features of s (float64)
-    node: np.ndarray
-    count: np.ndarray
-    phi: np.ndarray
-    steps: np.ndarray
-    ep_ret: np.ndarray
-    ep_env_ret: np.ndarray
-    episodes_done: np.ndarray
 
 
 class ACDraws(NamedTuple):

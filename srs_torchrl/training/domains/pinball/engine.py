@@ -155,14 +155,8 @@ class FusedActorCriticEngine(FusedEngine):
         else:
             self.theta.data[idx] = theta.add(g["grad_actor"], alpha=-self.actor_lr)
             self.w.data[idx] = w.add(g["grad_critic"], alpha=-self.critic_lr)
-        if self.logger is not None:
-            self._observe_td(td.abs())
-        self.stats.env_steps += idx.numel()
         self.s, self.a, self.features = s_next, a_next, features_stream
-        if not any_done:
-            self.continue_episodes(steps, ep_ret, ep_env_ret, node, count, phi_next)
-            return False
-        return self.end_episodes(done, terminated, steps, ep_ret, ep_env_ret, node, count, phi_next)
+        return self.after_step(td, any_done, done, terminated, (steps, ep_ret, ep_env_ret, node, count, phi_next))
 
     # -- kernel=numba ---------------------------------------------------------------------------
     def _numba_setup(self) -> None:
@@ -231,8 +225,7 @@ class FusedActorCriticEngine(FusedEngine):
         from srs_torchrl.training.domains.pinball.kernel import ACLoop
 
         return ACLoop(self.idx.numpy(), self.theta.detach().numpy(), self.w.detach().numpy(), self.s.numpy(),
-                      self.a.numpy(), self.features.numpy(), self.node.numpy(), self.count.numpy(), self.phi.numpy(),
-                      self.steps.numpy(), self.ep_ret.numpy(), self.ep_env_ret.numpy(), self.episodes_done.numpy())
+                      self.a.numpy(), self.features.numpy())
 
     def numba_draws(self, k: int):
         """A block's random numbers, drawn with torch (the checkpointed RNG states): the action
@@ -252,8 +245,8 @@ class FusedActorCriticEngine(FusedEngine):
 
         k = block_steps(self.idx.shape[0])
         out = np.zeros(OUT_SIZE)
-        ac_block(k, self.episodes, self.numba_loop(), self.numba_draws(k), self._phys, self._shaping, self._basis,
-                 self._rates, self.episode_log.arrays(), out)
+        ac_block(k, self.episodes, self.numba_loop(), self.numba_counters(), self.numba_draws(k), self._phys,
+                 self._shaping, self._basis, self._rates, self.episode_log.arrays(), out)
         return self._after_block(out, ERROR_NAMES)
 
     def _initial_rows(self):

@@ -204,7 +204,7 @@ def _first_nonfinite(shaped, td, lg_s):  # pragma: no cover - compiled
 
 
 @njit
-def ac_block(K, budget, lp, dr, phys, sh, basis, rates, log, out):  # pragma: no cover - compiled
+def ac_block(K, budget, lp, rc, dr, phys, sh, basis, rates, log, out):  # pragma: no cover - compiled
     """``K`` env steps (fewer where a run gets its budget) of every run ``lp.idx[i]``, in place.
 
     Per run and step, as ``FusedActorCriticEngine`` with ``kernel=torch`` (see the module
@@ -237,8 +237,8 @@ def ac_block(K, budget, lp, dr, phys, sh, basis, rates, log, out):  # pragma: no
         ph = lp.feat[ri]
         px, py, vx, vy = lp.s[ri, 0], lp.s[ri, 1], lp.s[ri, 2], lp.s[ri, 3]
         act = lp.a[ri]
-        nd, cnt, pot = lp.node[ri], lp.count[ri], lp.phi[ri]
-        st, ret, env_ret, done_eps = lp.steps[ri], lp.ep_ret[ri], lp.ep_env_ret[ri], lp.episodes_done[ri]
+        nd, cnt, pot = rc.node[ri], rc.count[ri], rc.phi[ri]
+        st, ret, env_ret, done_eps = rc.steps[ri], rc.ep_ret[ri], rc.ep_env_ret[ri], rc.episodes_done[ri]
         run_steps = 0
         for j in range(limit):
             if done_eps >= budget:
@@ -298,8 +298,8 @@ def ac_block(K, budget, lp, dr, phys, sh, basis, rates, log, out):  # pragma: no
             act = a_next
         lp.s[ri, 0], lp.s[ri, 1], lp.s[ri, 2], lp.s[ri, 3] = px, py, vx, vy
         lp.a[ri] = act
-        lp.node[ri], lp.count[ri], lp.phi[ri] = nd, cnt, pot
-        lp.steps[ri], lp.ep_ret[ri], lp.ep_env_ret[ri], lp.episodes_done[ri] = st, ret, env_ret, done_eps
+        rc.node[ri], rc.count[ri], rc.phi[ri] = nd, cnt, pot
+        rc.steps[ri], rc.ep_ret[ri], rc.ep_env_ret[ri], rc.episodes_done[ri] = st, ret, env_ret, done_eps
         if run_steps > max_j:
             max_j = run_steps
     out[OUT_STEPS] += env_steps
