@@ -15,6 +15,8 @@ class EpisodeSpec:
     episodes: int
     max_steps: int | None  # the time limit (a truncation)
     gamma: float
+    lr: float  # agent.lr (pinball: the actor's and the critic's unless they are given)
+    init: float  # the learner's initial weights
     device: str
 
 
@@ -30,4 +32,5 @@ def finite_rate(key: str, value) -> float:
 def episode_fields(cfg, n_envs: int) -> dict:
     """The :class:`EpisodeSpec` fields of a config (``n_envs``: its envs, one per independent run)."""
     return dict(n_envs=n_envs, episodes=int(cfg.episodes) if cfg.episodes is not None else 0,
-                max_steps=cfg.env.max_steps, gamma=finite_rate("agent.gamma", cfg.agent.gamma), device=str(cfg.device))
+                max_steps=cfg.env.max_steps, gamma=finite_rate("agent.gamma", cfg.agent.gamma),
+                lr=finite_rate("agent.lr", cfg.agent.lr), init=float(cfg.agent.init), device=str(cfg.device))

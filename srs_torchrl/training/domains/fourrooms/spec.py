@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from omegaconf import DictConfig
 
-from srs_torchrl.training.domains.checks import EpisodeSpec, episode_fields, finite_rate
+from srs_torchrl.training.domains.checks import EpisodeSpec, episode_fields
 
 __all__ = ["FourRoomsSpec", "fourrooms_spec", "SARSA_FUSED_TARGETS"]
 
@@ -19,10 +19,8 @@ SARSA_FUSED_TARGETS = ("sarsa", "expected")
 class FourRoomsSpec(EpisodeSpec):
     """Tabular SARSA on four-rooms: the budget (:class:`EpisodeSpec`), the learner's numbers and the env's."""
 
-    lr: float
     temperature: float
     target: str  # sarsa | expected | fresh
-    init: float
     slip: float
     slip_mode: str
     goal_reward: float
@@ -30,6 +28,5 @@ class FourRoomsSpec(EpisodeSpec):
 
 def fourrooms_spec(cfg: DictConfig, n_envs: int) -> FourRoomsSpec:
     ag, env = cfg.agent, cfg.env
-    return FourRoomsSpec(**episode_fields(cfg, n_envs), lr=finite_rate("agent.lr", ag.lr),
-                         temperature=float(ag.temperature), target=str(ag.target), init=float(ag.init),
+    return FourRoomsSpec(**episode_fields(cfg, n_envs), temperature=float(ag.temperature), target=str(ag.target),
                          slip=float(env.slip), slip_mode=str(env.slip_mode), goal_reward=float(env.goal_reward))

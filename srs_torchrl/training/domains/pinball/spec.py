@@ -16,21 +16,20 @@ __all__ = ["PinballSpec", "pinball_spec"]
 class PinballSpec(EpisodeSpec):
     """The Fourier actor-critic on pinball: the budget (:class:`EpisodeSpec`), the learner's numbers and the env's."""
 
-    lr: float  # agent.lr (the actor's and the critic's unless given)
     actor_lr: float
     critic_lr: float
     order: int
     variant: str  # paper | advantage
     normalize_step: bool
-    init: float
     noise: float
     reward_mode: str
 
 
 def pinball_spec(cfg: DictConfig, n_envs: int) -> PinballSpec:
     ag, env = cfg.agent, cfg.env
-    lr = finite_rate("agent.lr", ag.lr)
-    rate = {key: finite_rate(f"agent.{key}", lr if ag[key] is None else ag[key]) for key in ("actor_lr", "critic_lr")}
-    return PinballSpec(**episode_fields(cfg, n_envs), lr=lr, actor_lr=rate["actor_lr"], critic_lr=rate["critic_lr"],
-                       order=int(ag.order), variant=str(ag.variant), normalize_step=bool(ag.normalize_step),
-                       init=float(ag.init), noise=float(env.noise), reward_mode=str(env.reward_mode))
+    common = episode_fields(cfg, n_envs)
+    rate = {key: finite_rate(f"agent.{key}", common["lr"] if ag[key] is None else ag[key])
+            for key in ("actor_lr", "critic_lr")}
+    return PinballSpec(**common, actor_lr=rate["actor_lr"], critic_lr=rate["critic_lr"], order=int(ag.order),
+                       variant=str(ag.variant), normalize_step=bool(ag.normalize_step), noise=float(env.noise),
+                       reward_mode=str(env.reward_mode))
