@@ -40,6 +40,6 @@ def _engine(tmp_path, *overrides):
 
 def test_kernels_that_tabulate_potentials_refuse_it(tmp_path):
     assert _engine(tmp_path).kernel_name == "torch"  # kernel=auto: the torch kernel applies the bonus
-    with pytest.raises(ValueError, match="kernel=numba tabulates potential-based shaping only"):
+    with pytest.raises(ValueError, match="tabulates potential-based shaping only"):
         _engine(tmp_path, "kernel=numba")
     assert type(_engine(tmp_path, "env=pinball", "episodes=1")).__name__ == "CollectorEngine"

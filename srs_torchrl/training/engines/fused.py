@@ -3,12 +3,18 @@ per-env tensors for those runs, episode ends (log, reset) and dropping finished 
 from __future__ import annotations
 
 import torch
-from torchrl.envs import StepCounter
+from torchrl.envs import RewardSum
 
 from srs_torchrl.shaping.transform import SubgoalShaping, advance_subgoals, shaping_term
 from srs_torchrl.training.engines.base import OnPolicyEngine
+from srs_torchrl.training.engines.kernel_out import (
+    OUT_BATCHED, OUT_EPISODES, OUT_STEPS, OUT_TD_SUM, RunCounters, raise_failure,
+)
 
-__all__ = ["FusedEngine", "env_transform"]
+__all__ = ["FusedEngine", "KERNELS", "common_unsupported", "env_transform", "resolve_kernel"]
+
+#: engine=fused, its step kernel: ``auto`` (numba on CPU where the engine has one, else torch).
+KERNELS = ("auto", "numba", "torch")
 
 
 def env_transform(env, kind):
@@ -16,6 +22,35 @@ def env_transform(env, kind):
     for t in getattr(env, "transform", []):
         if isinstance(t, kind):
             return t
+    return None
+
+
+def resolve_kernel(kernel: str, compile: bool, why_not_numba: str | None, compiles: bool = True) -> str:
+    """``numba`` or ``torch``: what ``kernel`` (``auto``, ``numba``, ``torch``) resolves to for a job
+    whose numba kernel cannot run it for ``why_not_numba`` (None: it can); ``compile`` (torch.compile
+    of the torch kernel) picks torch where the engine ``compiles``. The one place this is decided."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel={kernel!r}: expected one of {KERNELS}")
+    if kernel == "numba" and compile:
+        raise ValueError("compile=true compiles the torch kernel with torch.compile: give kernel=torch (or auto), "
+                         "not kernel=numba")
+    if kernel == "numba" and why_not_numba is not None:
+        raise ValueError(f"kernel=numba cannot run this job: {why_not_numba}; use kernel=torch (or kernel=auto)")
+    return "torch" if kernel == "torch" or (compile and compiles) or why_not_numba is not None else "numba"
+
+
+def common_unsupported(experiment) -> str | None:
+    """What no fused engine implements (None if the env's transforms are the standard ones)."""
+    env = experiment.env
+    if getattr(experiment, "spec", None) is None:
+        return "an experiment without a domain spec (build_experiment makes one)"
+    if env_transform(env, RewardSum) is None:
+        return "an env without RewardSum (the episode returns)"
+    shaping = env_transform(env, SubgoalShaping)
+    if shaping is not None and not shaping.potential.stationary:
+        return "a learned potential (the fused engines implement the fixed potentials)"
+    if type(experiment.optimizer) is not torch.optim.SGD:
+        return "an optimizer other than plain SGD"
     return None
 
 
@@ -34,17 +69,15 @@ class FusedEngine(OnPolicyEngine):
     #: Loop tensors common to every fused engine (a subclass adds its own).
     STATE = ("idx", "node", "count", "phi", "steps", "ep_ret", "ep_env_ret", "episodes_done")
 
-    #: ``unsupported(experiment) -> str | None``: why this engine cannot run a job (a subclass's).
+    #: ``unsupported(experiment) -> str | None``: why this engine cannot run a job (a subclass's;
+    #: asked once, by ``runner.make_engine``).
     unsupported = staticmethod(lambda experiment: None)
 
     def __init__(self, experiment, episodes, logger=None, log_interval=50, progress=False):
-        why = self.unsupported(experiment)
-        if why is not None:
-            raise ValueError(f"engine=fused cannot run this job: {why}; use engine=collector")
         super().__init__(experiment, episodes, logger, log_interval, progress)
+        self.spec = experiment.spec  # every number of the job (nothing is read back out of a module)
         self.base = experiment.env.base_env
-        counter = env_transform(experiment.env, StepCounter)
-        self.max_steps = counter.max_steps if counter is not None else None  # the time limit (a truncation)
+        self.max_steps = self.spec.max_steps  # the time limit (a truncation)
         self.shaping = env_transform(experiment.env, SubgoalShaping)
         self.extra_state: dict = {}
 
@@ -139,16 +172,54 @@ class FusedEngine(OnPolicyEngine):
             self.node, self.count = torch.where(done, zero, node), torch.where(done, zero, count)
             self.phi = phi_next
         self.episodes_done = self.episodes_done + done.long()
+        return self.drop_finished()
+
+    def _after_block(self, out, names: dict) -> bool:
+        """The bookkeeping after a numba kernel's block (its ``out``, :mod:`.kernel_out`): stats,
+        progress, the NaN stop, finished runs leaving the batch; True when no run is left."""
+        steps = int(out[OUT_STEPS])
+        self.stats.env_steps += steps
+        if self.logger is not None:
+            self.stats.td_error_sum += float(out[OUT_TD_SUM])
+            self.stats.td_error_count += steps
+        self._episodes_ended(int(out[OUT_EPISODES]))
+        raise_failure(out, names, self.idx, self.stats.iterations)
+        self.stats.iterations += max(int(out[OUT_BATCHED]), 1) - 1  # batched steps (the loop adds the last one)
+        return self.drop_finished()
+
+    def drop_finished(self) -> bool:
+        """Drops the runs that have their budget from the batch; True when no run is left."""
         keep = self.episodes_done < self.episodes
         if bool(keep.all()):
             return False
         if not bool(keep.any()):
             return True
+        self.keep_runs(keep)
+        return False
+
+    def numba_counters(self) -> RunCounters:
+        """The loop's episode counters as the numba kernels' :class:`RunCounters` (numpy views)."""
+        return RunCounters(self.node.numpy(), self.count.numpy(), self.phi.numpy(), self.steps.numpy(),
+                           self.ep_ret.numpy(), self.ep_env_ret.numpy(), self.episodes_done.numpy())
+
+    def after_step(self, td, any_done, done, terminated, next_episode) -> bool:
+        """The end of a torch kernel's step: the logged TD errors, the env steps, then the episodes
+        that ended (``next_episode``: steps, returns, node, count and Phi after the step)."""
+        if self.logger is not None:
+            self._observe_td(td.abs())
+        self.stats.env_steps += self.idx.numel()
+        if not any_done:
+            self.continue_episodes(*next_episode)
+            return False
+        return self.end_episodes(done, terminated, *next_episode)
+
+    def keep_runs(self, keep: torch.Tensor) -> None:
+        """Drops the runs of the batch where ``keep`` is False: every loop tensor of ``STATE``
+        (the one place rows leave the batch), then the shaping's per-run rows."""
         for k in self.STATE:
-            setattr(self, k, getattr(self, k)[keep])
+            setattr(self, k, getattr(self, k)[keep].contiguous())
         if self.shaping is not None:
             self._rows()
-        return False
 
     def continue_episodes(self, steps, ep_ret, ep_env_ret, node, count, phi_next) -> None:
         self.node, self.count, self.phi = node, count, phi_next
