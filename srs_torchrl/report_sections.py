@@ -68,8 +68,9 @@ def _series_tests(dom: dict) -> list[dict]:
             t = run_level.get((r["a"], r["b"]), {})
             r["p_run_holm"] = t.get("p_adjusted")
             run_sig = r["p_run_holm"] is not None and r["p_run_holm"] < 0.05
-            series_sig = all(r.get(k) is not None and r[k] < 0.05 for k in ("p_welch_holm", "p_mixed_holm"))
-            r["survives"] = None if not run_sig else series_sig  # None: nothing to survive
+            made = [r[k] for k in ("p_welch_holm", "p_mixed_holm") if r.get(k) is not None]
+            # None: nothing to survive (not significant over runs), or no series-level test could be made
+            r["survives"] = None if not run_sig or not made else all(p < 0.05 for p in made)
         out.append({"threshold": thr, "rows": rows})
     groups = {lab: (m["asym_raw"], m["series_raw"]) for lab, m in dom["methods"].items()}
     out.append({"threshold": "asymptotic", "rows": series_level_tests(groups)})
@@ -179,7 +180,8 @@ def render_sections(dom: dict) -> list[str]:
               "method, a run for the base learner. Welch: Welch's t-test on the unit means. Mixed: "
               "`value ~ method + (1 | unit)` (statsmodels MixedLM, REML), the method effect's Wald p. Holm over each "
               "row group. Run-level: the Student's t-test's Holm p of the tests above. Survives: significant "
-              "(p < 0.05) at run level and under both series-level tests; `no`: significant at run level only.",
+              "(p < 0.05) at run level and under each series-level test that could be made (a mixed model that "
+              "did not fit shows `-`); `no`: significant at run level only.",
               "", "| Thres. | pair | units | Welch p (Holm) | mixed effect | mixed p (Holm) | run-level p (Holm) | "
               "survives |", "|---|---|---|---|---|---|---|---|"]
     for block in dom["series_tests"]:

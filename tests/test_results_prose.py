@@ -555,3 +555,65 @@ def test_the_nrs_entry_bonus_numbers():
     s = _summary(folder, "nrs_entry_bonus")
     assert _config_value(folder, "nrs_entry_bonus", "shaping", "variant") == "entry_bonus"
     _assert_in(f"{round(s['wall_s'])} s for the entry-bonus job ({s['env_steps']:.2e} env steps", folder)
+
+
+def test_pinball_under_the_authors_convention():
+    folder = "pinball_authors"
+    cells = []
+    for m in ("HSRS", "RSRS", "AC", "NRS"):
+        c = _conv(folder, m, "3000")
+        pm, psd = _paper()[("pinball", "3000", m)]
+        cells.append(f"{float(c['mean_capped']):.2f} ({float(c['sd_capped']):.2f}) against {'the paper' + chr(39) + 's ' if m == 'HSRS' else ''}{pm} ({psd})")
+    _assert_in(f"HSRS {cells[0]}, RSRS {cells[1]}, AC {cells[2]}, NRS {cells[3]}", folder)
+    top = [f"{float(_conv(folder, m, '3000')['mean_capped']):.2f}" for m in ("HSRS", "RSRS", "AC")]
+    _assert_in(f"it closes: HSRS {top[0]}, RSRS {top[1]}, AC {top[2]}")
+    outside, changes = [], []
+    for r in _csv(folder, "conventions.csv"):
+        if r["convention"] != "authors":
+            continue
+        pm, psd = _paper()[("pinball", "" if r["threshold"] == "asymptotic" else r["threshold"], r["method"])]
+        if abs(float(r["mean_capped"]) - float(pm)) > float(psd):
+            outside.append((r["method"], r["threshold"]))
+        if r["threshold"] != "asymptotic":
+            changes.append(float(r["mean_capped"]) - float(r["headline_mean"]))
+    assert outside == [("RSRS", "500")]
+    assert max(changes) < 0
+    _assert_in(f"{16 - len(outside)} of the 16 threshold cells match, and every asymptote", folder)
+    r = _conv(folder, "RSRS", "500")
+    _assert_in(f"RSRS at 500 steps ({float(r['mean_capped']):.2f} against 141 (S.D. 14.5))", folder)
+    _assert_in(f"Every time falls by {min(-c for c in changes):.2f}-{max(-c for c in changes):.2f} episodes", folder)
+
+
+def test_pinball_series_level_survivors():
+    folder = "pinball_authors"
+    thr = ("3000", "2000", "1000", "500")
+    surv = {(t, a, b): _series_test(folder, t, a, b)["survives"] for t in thr
+            for a, b in (("HSRS", "RSRS"), ("HSRS", "AC"), ("RSRS", "AC"), ("HSRS", "NRS"), ("RSRS", "NRS"))}
+    assert [t for t in thr if surv[(t, "HSRS", "RSRS")] == "True"] == []
+    assert [t for t in thr if surv[(t, "HSRS", "RSRS")] == "False"] == ["3000", "2000", "1000"]
+    p = [_p(float(_series_test(folder, t, "HSRS", "RSRS")["p_welch"])) for t in thr]
+    _assert_in(f"at no threshold over series (Welch p = {p[0]}, {p[1]}, {p[2]}, {p[3]})", folder)
+    assert [t for t in thr if surv[(t, "HSRS", "AC")] == "True"] == ["1000", "500"]
+    assert [t for t in thr if surv[(t, "RSRS", "AC")] == "True"] == ["1000"]
+    assert all(surv[(t, m, "AC")] == "False" for t in ("3000", "2000") for m in ("HSRS", "RSRS"))
+    h = _series_test(folder, "3000", "HSRS", "AC")
+    _assert_in(f"(HSRS vs AC at 3000: Welch Holm p = {_g2(h['p_welch_holm'])}, mixed Holm p = "
+               f"{_g2(h['p_mixed_holm'])})", folder)
+    assert all(surv[(t, "HSRS", "NRS")] == "True" for t in thr)
+    assert [t for t in thr if surv[(t, "RSRS", "NRS")] == "True"] == ["3000", "2000", "1000"]
+
+
+def test_pinball_rsrs_without_the_unachievable_series():
+    folder = "pinball_authors"
+    s = _summary(folder, _job_of(folder, "rsrs"))
+    flagged = {2, 6, 8}
+    keep = {r["series"] for r in s["per_run"]} - flagged
+    text = " ".join((RESULTS / folder / "report.md").read_text().split())
+    assert "series 2 subgoal 1 at (0.8596, 0.3436): centre inside an obstacle" in text
+    assert "Without series 2, 6, 8 (700 runs kept)" in text
+    v = {t: _capped(s, t, series=keep) for t in ("3000", "500")}
+    a = {t: _capped(s, t) for t in ("3000", "500")}
+    f = lambda x: f"{x.mean():.2f} ({x.std(ddof=1):.2f})"  # noqa: E731
+    hs = float(_ttt(folder, "HSRS", "3000")["mean_capped"])
+    _assert_in(f"RSRS takes {f(v['3000'])} episodes to 3000 steps instead of {f(a['3000'])}, HSRS {hs:.2f}, and "
+               f"{f(v['500'])} to 500 steps instead of {f(a['500'])}", folder)

@@ -62,4 +62,4 @@ progress: false
 checkpoint_interval_s: 120.0
 resume: null
 reproduces: authors
-output_dir: /work/runs/pinball_authors_full/1_pinball_hsrs_seed0
+output_dir: /work/jobs/pinball_hsrs_default
