@@ -28,11 +28,16 @@ def post_raw(url: str, path: str, body: bytes) -> httpx.Response:
     return httpx.post(url + path, content=body, headers={"content-type": "application/json"}, timeout=60)
 
 
+def _served(tmp_path, task: str):
+    """A real server of ``task`` on loopback: its URL, its store and a fresh participant id."""
+    store = SubmissionStore(tmp_path / "db.sqlite")
+    with running(create_app(make_task(task), store)) as url:
+        yield url, store, httpx.post(url + "api/participants").json()["participant"]
+
+
 @pytest.fixture
 def pickplace(tmp_path):
-    store = SubmissionStore(tmp_path / "db.sqlite")
-    with running(create_app(make_task("pickplace"), store)) as url:
-        yield url, store, httpx.post(url + "api/participants").json()["participant"]
+    yield from _served(tmp_path, "pickplace")
 
 
 @pytest.mark.parametrize("body,message", [
@@ -77,9 +82,7 @@ def test_summary_prints_control_and_bidi_characters_escaped(pickplace):
 
 @pytest.fixture
 def fourrooms(tmp_path):
-    store = SubmissionStore(tmp_path / "db.sqlite")
-    with running(create_app(make_task("fourrooms"), store)) as url:
-        yield url, store, httpx.post(url + "api/participants").json()["participant"]
+    yield from _served(tmp_path, "fourrooms")
 
 
 @pytest.mark.parametrize("body,status,message", [
