@@ -617,3 +617,16 @@ def test_pinball_rsrs_without_the_unachievable_series():
     hs = float(_ttt(folder, "HSRS", "3000")["mean_capped"])
     _assert_in(f"RSRS takes {f(v['3000'])} episodes to 3000 steps instead of {f(a['3000'])}, HSRS {hs:.2f}, and "
                f"{f(v['500'])} to 500 steps instead of {f(a['500'])}", folder)
+
+
+def test_pinball_1_10_under_the_authors_convention():
+    folder = "pinball_authors_1_10"
+    changes = [float(r["mean_capped"]) - float(r["headline_mean"]) for r in _csv(folder, "conventions.csv")
+               if r["convention"] == "authors" and r["threshold"] != "asymptotic"]
+    assert max(changes) < 0
+    _assert_in(f"every time to threshold falls, by {min(-c for c in changes):.2f}-{max(-c for c in changes):.2f} "
+               "episodes", folder)
+    h, a = _conv(folder, "HSRS", "3000"), _conv(folder, "AC", "3000")
+    _assert_in(f"HSRS takes {float(h['mean_capped']):.2f} ({float(h['sd_capped']):.2f}) episodes against the "
+               f"paper's 15.0 (32.7), and AC {float(a['mean_capped']):.2f} ({float(a['sd_capped']):.2f}) against "
+               "51.7 (67.1)", folder)

@@ -58,8 +58,8 @@ steps_per_batch: 1
 engine: auto
 kernel: auto
 compile: false
-progress: false
+progress: true
 checkpoint_interval_s: 120.0
 resume: null
 reproduces: authors
-output_dir: /work/runs/pinball_authors_r10/2_pinball_rsrs_seed0
+output_dir: /work/jobs/r22/p10_rsrs
