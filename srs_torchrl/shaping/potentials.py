@@ -131,7 +131,8 @@ class NaiveEntryBonus(NaivePotential):
     loops through a subgoal state earns ``eta`` on every entry, and a loop of two steps can be
     worth more than the goal). Its "potential" is :class:`NaivePotential`'s ``eta * [on subgoal]``,
     kept as the transform's state, and the term is ``max(Phi(s') - Phi(s), 0)``, without gamma.
-    ``shaping=nrs shaping.variant=entry_bonus``; the collector engine only.
+    ``shaping=nrs shaping.variant=entry_bonus``: the Collector engine and the fused torch kernel apply
+    it; the numba kernels, which tabulate potentials, refuse it.
 
     Examples:
         >>> b = NaiveEntryBonus(0.5)
