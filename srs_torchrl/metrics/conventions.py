@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 import torch
 
+from srs_torchrl.metrics.performance import moving_average
 from srs_torchrl.metrics.performance import time_to_threshold as _ours_time_to_threshold
 
 __all__ = ["CONVENTIONS", "SCORING_RULES", "ScoringRule", "scoring_rule"]
@@ -113,14 +114,8 @@ class ScoringRule:
                  and not self.time_origin)
         if plain:  # our rule: one implementation, shared with the job summary
             return _ours_time_to_threshold(x, thresholds, self.smoothing, reached_goal, self.require_goal)
-        w, need = self.smoothing, self.min_periods or self.smoothing
-        c = torch.nn.functional.pad(x.cumsum(-1), (1, 0))
-        idx = torch.arange(1, x.shape[-1] + 1)
-        lo = (idx - w).clamp(min=0)
-        count = (idx - lo).double()
-        avg = (c[..., idx] - c[..., lo]) / count
-        avg = torch.where(count >= need, avg, torch.tensor(math.nan, dtype=avg.dtype))
-        require = (w == 1) if self.require_goal is None else self.require_goal
+        avg = moving_average(x, self.smoothing, self.min_periods)
+        require = (self.smoothing == 1) if self.require_goal is None else self.require_goal
         out = torch.full((x.shape[0], len(thresholds)), math.nan, dtype=torch.float64)
         for j, thr in enumerate(thresholds):
             hit = (avg < thr) if self.strict else (avg <= thr)

@@ -9,23 +9,31 @@ import torch
 __all__ = ["moving_average", "time_to_threshold", "asymptotic_performance"]
 
 
-def moving_average(curves: torch.Tensor, window: int) -> torch.Tensor:
+def moving_average(curves: torch.Tensor, window: int, min_periods: int | None = None) -> torch.Tensor:
     """Trailing simple moving average along the last dim; the first ``window - 1`` are NaN.
+
+    ``min_periods`` (pandas' ``rolling(window, min_periods)``): the first episodes average over
+    the ones so far once there are at least that many (NaN before).
 
     Examples:
         >>> moving_average(torch.tensor([[4.0, 2.0, 0.0]]), 2)
         tensor([[nan, 3., 1.]], dtype=torch.float64)
+        >>> moving_average(torch.tensor([[4.0, 2.0, 0.0]]), 2, min_periods=1)
+        tensor([[4., 3., 1.]], dtype=torch.float64)
     """
     if window < 1:
         raise ValueError(f"window={window} must be >= 1")
+    need = window if min_periods is None else min_periods
+    if not 1 <= need <= window:
+        raise ValueError(f"min_periods={min_periods} must be in 1..window={window}")
     x = curves.double()
     if window == 1:
         return x.clone()
-    if window > x.shape[-1]:  # fewer episodes than the window (a tiny budget): no average yet
-        return torch.full_like(x, math.nan)
     c = torch.nn.functional.pad(x.cumsum(-1), (1, 0))
-    out = (c[..., window:] - c[..., :-window]) / window
-    return torch.cat([torch.full((*x.shape[:-1], window - 1), math.nan, dtype=x.dtype), out], -1)
+    end = torch.arange(1, x.shape[-1] + 1)
+    count = end - (end - window).clamp(min=0)  # episodes in each trailing window
+    out = (c[..., end] - c[..., end - count]) / count.double()
+    return torch.where(count >= need, out, torch.tensor(math.nan, dtype=x.dtype))
 
 
 def time_to_threshold(
