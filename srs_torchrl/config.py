@@ -6,7 +6,7 @@ or a value of the wrong type fails when the config is composed, with Hydra's mes
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, List, Optional
+from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
@@ -94,6 +94,47 @@ class PickPlaceEnvConfig:
 
 
 @dataclass
+class GymMetricsConfig:
+    """Measures of a Gymnasium task (``env=gym``): what each episode is scored by and the levels to reach.
+
+    ``measure``: ``return`` (the env's undiscounted return, higher is better), ``success`` (1 for a
+    successful episode, see ``success``; the smoothed value is a success rate) or ``steps`` (episode
+    length, lower is better: the paper's shortest-path measure). Time to threshold = the first episode
+    whose ``smoothing``-episode moving average reaches a threshold; asymptotic = the mean of the last
+    ``asymptotic_window`` episodes."""
+
+    measure: str = "return"  # return | success | steps
+    thresholds: List[float] = MISSING
+    smoothing: int = 10
+    asymptotic_window: int = 20
+    # success: terminated (ended at a terminal state: MiniGrid's goal, MountainCar's flag) | return (env return >= success_return)
+    success: str = "terminated"
+    success_return: Optional[float] = None
+    convention: str = "ours"
+
+
+@dataclass
+class GymEnvConfig:
+    """Any registered Gymnasium environment (``env=gym env.id=MountainCar-v0``), learned by TorchRL's losses."""
+
+    name: str = "gym"
+    id: str = MISSING  # the Gymnasium id (gymnasium.make(id, **kwargs))
+    kwargs: Dict[str, Any] = field(default_factory=dict)  # passed to gymnasium.make
+    imports: List[str] = field(default_factory=list)  # modules imported first (they register ids: minigrid)
+    wrappers: List[str] = field(default_factory=list)  # 'module:Class' gymnasium wrappers, applied in order
+    num_envs: int = 8  # parallel copies of the env per run (one vector env)
+    vector: str = "sync"  # sync (one process: gymnasium SyncVectorEnv) | async (a process per copy)
+    max_steps: Optional[int] = None  # time limit per episode (max_episode_steps); null = the env's own
+    obs_scale: Optional[float] = None  # observations multiplied by this (MiniGrid's 0..10 codes: 0.1)
+    runs: int = 5  # independent learnings (the root `runs` defaults to it; each has its own networks and copies)
+    episodes: int = 200  # episodes each run learns for (the root `episodes` defaults to it)
+    eta: float = 1.0  # HSRS/RSRS eta
+    nrs_eta: float = 1.0  # NRS eta
+    achiever: AchieverConfig = field(default_factory=lambda: AchieverConfig(kind="box"))
+    metrics: GymMetricsConfig = field(default_factory=lambda: GymMetricsConfig(thresholds=[0.0]))
+
+
+@dataclass
 class SARSAConfig:
     name: str = "sarsa"
     lr: float = 0.01  # paper text; the authors' code used 0.25
@@ -143,6 +184,69 @@ class DDPGConfig:
     test_rollouts: int = 10  # 'n_test_rollouts': greedy episodes of every env worker per epoch
     her: str = "none"  # 'replay_strategy': future | final | episode | none (HERReplayBuffer; needs env.goal=multi)
     replay_k: int = 4  # 'replay_k': relabelled share of a batch 1 - 1 / (1 + k) (k = 4: 0.8)
+
+
+@dataclass
+class DQNConfig:
+    """Double DQN with TorchRL's ``DQNLoss`` (conf/agent/dqn.yaml says where the values come from)."""
+
+    name: str = "dqn"
+    gamma: float = 0.99
+    lr: float = 2.5e-4
+    hidden: List[int] = field(default_factory=lambda: [120, 84])
+    double_dqn: bool = True
+    buffer_size: int = 10000
+    batch_size: int = 128
+    frames_per_batch: int = 10  # env steps (all copies together) per collector batch
+    utd: float = 1.0  # gradient steps per collected frame
+    init_random_frames: int = 10000  # uniformly random actions first, no learning
+    eps_start: float = 1.0
+    eps_end: float = 0.05
+    annealing_frames: int = 250000  # epsilon annealed linearly over these frames
+    target_update: str = "hard"  # hard (HardUpdate every target_interval gradient steps) | soft (SoftUpdate, tau)
+    target_interval: int = 50
+    tau: float = 0.005
+    max_grad_norm: Optional[float] = None
+
+
+@dataclass
+class PPOConfig:
+    """PPO with TorchRL's ``ClipPPOLoss`` and ``GAE`` (conf/agent/ppo.yaml says where the values come from)."""
+
+    name: str = "ppo"
+    gamma: float = 0.99
+    lr: float = 3e-4
+    hidden: List[int] = field(default_factory=lambda: [64, 64])
+    frames_per_batch: int = 2048  # env steps (all copies together) per collector batch
+    epochs: int = 10  # passes over each batch
+    mini_batch_size: int = 64
+    gae_lambda: float = 0.95
+    clip_epsilon: float = 0.2
+    entropy_coeff: float = 0.0
+    critic_coeff: float = 0.25
+    loss_critic_type: str = "l2"
+    normalize_advantage: bool = True
+    max_grad_norm: Optional[float] = 0.5
+    anneal_lr: bool = False
+
+
+@dataclass
+class SACConfig:
+    """SAC with TorchRL's ``SACLoss`` (continuous actions; conf/agent/sac.yaml says where the values come from)."""
+
+    name: str = "sac"
+    gamma: float = 0.99
+    lr: float = 3e-4
+    hidden: List[int] = field(default_factory=lambda: [256, 256])
+    buffer_size: int = 1000000
+    batch_size: int = 256
+    frames_per_batch: int = 1000
+    utd: float = 1.0
+    init_random_frames: int = 25000
+    polyak: float = 0.995  # target <- polyak target + (1 - polyak) online
+    alpha_init: float = 1.0
+    num_qvalue_nets: int = 2
+    max_grad_norm: Optional[float] = None
 
 
 @dataclass
@@ -207,8 +311,12 @@ def register_configs() -> None:
     cs.store(group="env", name="fourrooms_schema", node=FourRoomsEnvConfig)
     cs.store(group="env", name="pinball_schema", node=PinballEnvConfig)
     cs.store(group="env", name="pickplace_schema", node=PickPlaceEnvConfig)
+    cs.store(group="env", name="gym_schema", node=GymEnvConfig)
     cs.store(group="agent", name="sarsa_schema", node=SARSAConfig)
     cs.store(group="agent", name="actor_critic_schema", node=ActorCriticConfig)
     cs.store(group="agent", name="ddpg_schema", node=DDPGConfig)
+    cs.store(group="agent", name="dqn_schema", node=DQNConfig)
+    cs.store(group="agent", name="ppo_schema", node=PPOConfig)
+    cs.store(group="agent", name="sac_schema", node=SACConfig)
     cs.store(group="shaping", name="shaping_schema", node=ShapingConfig)
     cs.store(group="logger", name="logger_schema", node=LoggerConfig)

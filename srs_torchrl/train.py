@@ -34,7 +34,8 @@ def main(cfg: DictConfig) -> float:
         log.warning("%s", e)
         print(f"interrupted: {e}", file=sys.stderr)
         sys.exit(130)
-    return summary["asymptotic_steps" if "asymptotic_steps" in summary else "asymptotic_success_rate"]["mean"]
+    # the job's asymptotic measure (steps, success_rate; a Gymnasium task's return or success)
+    return next(v["mean"] for k, v in summary.items() if k.startswith("asymptotic_") and isinstance(v, dict))
 
 
 run = run_job  # the job as a function: run(cfg) -> summary

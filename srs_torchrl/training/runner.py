@@ -20,6 +20,7 @@ from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFinite
 from srs_torchrl.training.divergence import divergence_hint
 from srs_torchrl.training.domains import learner_for
 from srs_torchrl.training.domains.checks import finite_rate
+from srs_torchrl.training.domains.gym.job import GymJob
 from srs_torchrl.training.engines.fused import KERNELS, resolve_kernel
 from srs_torchrl.training.jobdir import (  # noqa: F401  (make_logger, job_directory: part of the runner's API)
     RESUME_FREE_KEYS, git_commit, job_directory, log_hparams, make_logger, threshold_text, write_series_csv,
@@ -41,8 +42,10 @@ def check_config(cfg: DictConfig) -> None:
         if value is not None:
             finite_rate(key, value)
     thresholds = list(cfg.env.metrics.thresholds)
-    if not thresholds or any(not (float(t) > 0 and math.isfinite(float(t))) for t in thresholds):
-        raise ValueError(f"env.metrics.thresholds={thresholds}: expected a non-empty list of positive numbers")
+    signed = cfg.env.metrics.get("measure") == "return"  # a Gymnasium task's return levels may be <= 0
+    if not thresholds or any(not ((signed or float(t) > 0) and math.isfinite(float(t))) for t in thresholds):
+        raise ValueError(f"env.metrics.thresholds={thresholds}: expected a non-empty list of "
+                         f"{'finite' if signed else 'positive'} numbers")
     if "smoothing" in cfg.env.metrics:  # episode domains: the scoring convention must be one the domain knows
         from srs_torchrl.metrics.conventions import scoring_rule
 
@@ -238,7 +241,7 @@ class EpochJob(Job):
 
 
 #: The kinds of job, by ``Learner.job``.
-JOBS = {"episodes": EpisodeJob, "epochs": EpochJob}
+JOBS = {"episodes": EpisodeJob, "epochs": EpochJob, "gym": GymJob}
 
 
 def run_job(cfg: DictConfig) -> dict:

@@ -5,7 +5,7 @@ entry; adding a learner, one :data:`LEARNERS` entry.
 
 Examples:
     >>> sorted(LEARNERS), LEARNERS["ddpg"].job
-    (['actor_critic', 'ddpg', 'sarsa'], 'epochs')
+    (['actor_critic', 'ddpg', 'dqn', 'ppo', 'sac', 'sarsa'], 'epochs')
 """
 from __future__ import annotations
 
@@ -19,6 +19,8 @@ from srs_torchrl.training.domains.fourrooms.build import build_sarsa
 from srs_torchrl.training.domains.fourrooms.engine import FusedSARSAEngine
 from srs_torchrl.training.domains.fourrooms.env import build_fourrooms_env
 from srs_torchrl.training.domains.fourrooms.spec import fourrooms_spec
+from srs_torchrl.training.domains.gym.build import build_gym_experiment
+from srs_torchrl.training.domains.gym.env import build_gym_base_env
 from srs_torchrl.training.domains.pinball.build import build_actor_critic
 from srs_torchrl.training.domains.pinball.engine import FusedActorCriticEngine
 from srs_torchrl.training.domains.pinball.env import build_pinball_env
@@ -32,7 +34,8 @@ class Learner:
     """How a learner is built and trained.
 
     Attributes:
-        job: ``episodes`` (an episode budget, on-policy engines) or ``epochs`` (the off-policy trainer).
+        job: ``episodes`` (an episode budget, on-policy engines), ``epochs`` (the off-policy trainer) or
+            ``gym`` (a Gymnasium task's learnings, ``domains/gym/job.py``).
         spec: ``(cfg, n_envs) -> spec``, the frozen spec its modules and kernels are built from.
         build: ``(spec, env) -> (policy, loss, optimizer)``, its TorchRL modules.
         fused: its fused engine class (its ``unsupported(experiment)`` says when it cannot run a
@@ -59,9 +62,14 @@ LEARNERS: dict[str, Learner] = {
     "sarsa": Learner("episodes", fourrooms_spec, build_sarsa, FusedSARSAEngine),
     "actor_critic": Learner("episodes", pinball_spec, build_actor_critic, FusedActorCriticEngine),
     "ddpg": Learner("epochs", experiment=build_fetch_experiment),
+    # TorchRL's own losses on any Gymnasium task (env=gym): domains/gym/learners
+    "dqn": Learner("gym", experiment=build_gym_experiment),
+    "ppo": Learner("gym", experiment=build_gym_experiment),
+    "sac": Learner("gym", experiment=build_gym_experiment),
 }
 #: Episode-budget domains by ``env.name`` (the Fetch tasks come with ``agent=ddpg``).
-DOMAINS: dict[str, Domain] = {"fourrooms": Domain(build_fourrooms_env), "pinball": Domain(build_pinball_env)}
+DOMAINS: dict[str, Domain] = {"fourrooms": Domain(build_fourrooms_env), "pinball": Domain(build_pinball_env),
+                              "gym": Domain(build_gym_base_env)}
 
 
 def learner_for(cfg: DictConfig) -> Learner:

@@ -1,0 +1,81 @@
+"""From a config to a Gymnasium experiment: the spec, the learnings' subgoal series and the learner
+class, every input checked (the env id, the learner against the action space, the subgoals against
+the observation) on a one-copy probe env before any output is written."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from omegaconf import DictConfig
+
+from srs_torchrl.shaping import Achiever, SubgoalSeries, SubgoalShaping, make_potential
+from srs_torchrl.training.domains.gym.env import check_gym_id, make_gym_env
+from srs_torchrl.training.domains.gym.learners import LEARNER_CLASSES
+from srs_torchrl.training.domains.gym.spec import GymSpec, gym_spec
+from srs_torchrl.training.domains.gym.subgoals import gym_subgoals
+
+__all__ = ["GymExperiment", "build_gym_experiment"]
+
+
+@dataclass
+class GymExperiment:
+    """What the Gymnasium trainer needs: the spec, the learner class, each learning's series.
+
+    Examples:
+        >>> # build_gym_experiment(cfg) for cfg = python -m srs_torchrl.train env=gym env.id=CartPole-v1 agent=dqn ...
+    """
+
+    spec: GymSpec
+    learner_cls: type
+    series_labels: torch.Tensor  # [learnings]: the series label of each learning (-1: no shaping)
+    series: SubgoalSeries | None = None  # [learnings] one row per learning
+    achiever: Achiever | None = None
+    shaping_cfg: dict | None = None  # potential, eta, terminal_potential, variant, learned_lr, learned_init
+
+    @property
+    def shaped(self) -> bool:
+        return self.series is not None
+
+    def shaping_for(self, run: int) -> SubgoalShaping | None:
+        """A fresh ``SubgoalShaping`` for learning ``run``: its series on each of its env copies."""
+        if self.series is None:
+            return None
+        n, sh = self.spec.num_envs, self.shaping_cfg
+        s, sl = self.series, slice(run, run + 1)
+        row = SubgoalSeries(s.centres[sl], s.successors[sl], s.labels[sl],
+                            None if s.requires is None else s.requires[sl]).repeat(n)
+        potential = make_potential(sh["potential"], sh["eta"], num_subgoals=row.num_subgoals, groups=1,
+                                   lr=sh["learned_lr"], init=sh["learned_init"], variant=sh["variant"])
+        return SubgoalShaping(row, achiever=self.achiever, potential=potential, gamma=self.spec.gamma,
+                              terminal_potential=sh["terminal_potential"])
+
+
+def build_gym_experiment(cfg: DictConfig) -> GymExperiment:
+    """The registry's ``Learner.experiment`` for ``agent=dqn|ppo|sac`` on ``env=gym``."""
+    if cfg.env.name != "gym":
+        raise ValueError(f"agent={cfg.agent.name} learns Gymnasium tasks (env=gym env.id=...), got env={cfg.env.name!r}")
+    check_gym_id(str(cfg.env.id), tuple(cfg.env.imports))
+    sh = cfg.shaping
+    shaped = sh.potential != "none"
+    if sh.name != "none" and not shaped:
+        raise ValueError(f"shaping={sh.name!r} has potential=none: set shaping.potential to counter, naive or learned")
+    series = achiever = None
+    learnings = int(cfg.runs)
+    if shaped:
+        series, achiever = gym_subgoals(cfg)
+        series = series.repeat(cfg.runs)  # each series cfg.runs times, series-major
+        learnings = series.num_series
+    labels = torch.full((learnings,), -1, dtype=torch.long) if series is None else series.labels.clone()
+    spec = gym_spec(cfg, learnings)
+    x = GymExperiment(spec, LEARNER_CLASSES[cfg.agent.name], labels, series, achiever,
+                      dict(potential=sh.potential, eta=sh.eta, terminal_potential=sh.terminal_potential,
+                           variant=sh.variant, learned_lr=sh.learned_lr, learned_init=sh.learned_init))
+    # A one-copy probe: the learner must fit the action space, the subgoals the observation.
+    probe_spec = GymSpec(**{**spec.__dict__, "num_envs": 1})
+    probe = make_gym_env(probe_spec, spec.seed, GymExperiment(probe_spec, x.learner_cls, labels, series, achiever,
+                                                              x.shaping_cfg).shaping_for(0))
+    try:
+        x.learner_cls(spec.agent, probe, spec.gamma)
+    finally:
+        probe.close()
+    return x
