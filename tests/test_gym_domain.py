@@ -1,0 +1,169 @@
+"""env=gym: any Gymnasium task through the real CLI, TorchRL's DQN / PPO / SAC, the generic shaping
+path against hand-computed terms, clear errors, resume."""
+from __future__ import annotations
+
+import csv
+import json
+import signal
+
+import pytest
+import torch
+from entrypoints import start_and_stop, train
+
+from srs_torchrl.training.domains.gym.build import GymExperiment
+from srs_torchrl.training.domains.gym.env import make_gym_env
+from srs_torchrl.training.domains.gym.spec import GymSpec
+from srs_torchrl.training.domains.gym.subgoals import read_subgoal_yaml
+
+QUIET = ("logger=none", "progress=false")
+
+
+def rows(job):
+    with (job / "episodes.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.parametrize("args", [
+    ("env=gym", "env.id=CartPole-v1", "agent=dqn", "agent.init_random_frames=20"),
+    ("env=gym", "env.id=CartPole-v1", "agent=ppo", "agent.frames_per_batch=32", "agent.mini_batch_size=16"),
+    ("env=gym", "env.id=Pendulum-v1", "agent=ppo", "agent.frames_per_batch=64", "agent.mini_batch_size=32",
+     "env.max_steps=20"),
+    ("env=gym", "env.id=Pendulum-v1", "agent=sac", "agent.init_random_frames=16", "agent.frames_per_batch=16",
+     "agent.batch_size=8", "env.max_steps=20"),
+], ids=["dqn", "ppo-discrete", "ppo-continuous", "sac"])
+def test_each_learner_runs_through_the_cli(tmp_path, args):
+    job = tmp_path / "job"
+    r = train(*args, "runs=2", "episodes=3", "env.num_envs=2", "logger=tensorboard", "progress=false",
+              f"hydra.run.dir={job}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    episodes = rows(job)
+    assert [(e["run"], e["episode"]) for e in episodes] == [(str(r), str(e)) for r in range(2) for e in (1, 2, 3)]
+    summary = json.loads((job / "summary.json").read_text())
+    assert summary["measure"] == "return" and summary["runs"] == 2 and "asymptotic_return" in summary
+    assert summary["env_steps"] == sum(summary["env_steps_per_run"]) > 0
+    assert any((job / "tb").rglob("events.out.tfevents.*"))
+
+
+def test_unknown_env_id_fails_before_training(tmp_path):
+    job = tmp_path / "job"
+    r = train("env=gym", "env.id=CartPol-v1", "agent=dqn", *QUIET, f"hydra.run.dir={job}")
+    assert r.returncode == 2
+    assert "env.id='CartPol-v1' is not a registered Gymnasium environment" in r.stderr
+    assert "did you mean 'CartPole-v1'" in r.stderr
+    assert not (job / "episodes.csv").exists() and not (job / "config.yaml").exists()
+
+
+@pytest.mark.parametrize("args,match", [
+    (("env.id=Pendulum-v1", "agent=dqn"), "agent=dqn needs a Discrete action space"),
+    (("env.id=CartPole-v1", "agent=sac"), "agent=sac needs a Box action space"),
+    (("env.id=CartPole-v1", "agent=dqn", "agent.target_update=sometimes"), "agent.target_update='sometimes'"),
+    (("env.id=CartPole-v1", "agent=dqn", "env.wrappers=[nosuchmodule:Wrap]"), "cannot import module 'nosuchmodule'"),
+])
+def test_bad_choices_fail_clearly(tmp_path, args, match):
+    r = train("env=gym", *args, *QUIET, f"hydra.run.dir={tmp_path / 'job'}")
+    assert r.returncode == 2 and match in r.stderr, r.stderr[-2000:]
+
+
+@pytest.mark.parametrize("key", ["agent.learning_rate=0.1", "env.num_env=3"])
+def test_wrong_key_fails_at_compose_time(tmp_path, key):
+    r = train("env=gym", "env.id=CartPole-v1", "agent=ppo", key, *QUIET, f"hydra.run.dir={tmp_path / 'job'}")
+    assert r.returncode != 0 and key.split("=")[0].split(".")[1] in r.stderr
+
+
+SUBGOALS = """achiever: {kind: box, indices: [0], half_widths: [0.1]}
+series:
+  - [[-0.5], [-0.38], [-0.3]]
+"""
+
+
+def hand_shaping(td, centres, hw, eta, gamma):
+    """The shaping terms of a rollout ``[n, T]`` computed by hand: the count of subgoals achieved in
+    order (one per step at most; the reset state may achieve the first), Phi = eta * count, F =
+    gamma Phi' - Phi, Phi' = 0 at a termination."""
+    n, t_len = td.batch_size
+    out = torch.zeros(n, t_len)
+    for i in range(n):
+        def hit(k, x):
+            return k < len(centres) and abs(float(x) - centres[k]) <= hw
+        count = 1 if hit(0, td["observation"][i, 0, 0]) else 0
+        for t in range(t_len):
+            if t > 0 and bool(td["next", "done"][i, t - 1]):
+                count = 1 if hit(0, td["observation"][i, t, 0]) else 0  # a reset state
+            before = count
+            if hit(count, td["next", "observation"][i, t, 0]):
+                count += 1
+            after = 0 if bool(td["next", "terminated"][i, t]) else count
+            out[i, t] = gamma * eta * after - eta * before
+    return out
+
+
+def test_shaping_terms_through_the_generic_path_equal_hand_computed(tmp_path):
+    path = tmp_path / "sg.yaml"
+    path.write_text(SUBGOALS)
+    series, achiever = read_subgoal_yaml(path)
+    spec = GymSpec("MountainCar-v0", num_envs=3, episodes=1, learnings=1, gamma=0.9, agent={}, max_steps=25)
+    shaping_cfg = dict(potential="counter", eta=2.0, terminal_potential="zero", variant="paper", learned_lr=0.1,
+                       learned_init=0.0)
+    x = GymExperiment(spec, None, torch.tensor([0]), series, achiever, shaping_cfg)
+    env = make_gym_env(spec, seed=3, shaping=x.shaping_for(0))
+    actions = torch.tensor([2] * 18 + [0] * 12 + [2] * 30)  # push right, back, right: crosses two truncations
+
+    steps = iter(actions.tolist())
+
+    def scripted(td):
+        td["action"] = torch.full(td.batch_size, next(steps), dtype=torch.long)
+        return td
+    td = env.rollout(60, scripted, break_when_any_done=False)
+    got = td["next", "reward"].squeeze(-1) - td["next", "env_reward"].squeeze(-1)
+    want = hand_shaping(td, [-0.5, -0.38, -0.3], 0.1, 2.0, 0.9)
+    assert torch.allclose(got, want, atol=1e-5), (got - want).abs().max()
+    counts = td["next", "subgoal_count"].squeeze(-1)
+    assert int(counts.max()) >= 2 and bool((td["next", "truncated"]).any())  # the path is exercised
+
+
+def test_shaping_through_the_cli(tmp_path):
+    path = tmp_path / "sg.yaml"
+    path.write_text(SUBGOALS)
+    job = tmp_path / "job"
+    r = train("env=gym", "env.id=MountainCar-v0", "agent=dqn", "shaping=hsrs", f"shaping.subgoals={path}",
+              "env.max_steps=30", "runs=2", "episodes=2", "env.num_envs=2", "agent.init_random_frames=16", *QUIET,
+              f"hydra.run.dir={job}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    episodes = rows(job)
+    assert all(int(e["subgoals"]) >= 1 for e in episodes)  # the start region is subgoal 1
+    assert any(e["shaped_return"] != e["env_return"] for e in episodes)
+    assert (job / "subgoals.yaml").is_file()
+
+
+def test_shipped_subgoals_are_refused_for_a_new_task(tmp_path):
+    r = train("env=gym", "env.id=MountainCar-v0", "agent=dqn", "shaping=hsrs", *QUIET,
+              f"hydra.run.dir={tmp_path / 'job'}")
+    assert r.returncode == 2 and "env=gym has no shipped or generated subgoals" in r.stderr
+
+
+@pytest.mark.parametrize("content,match", [
+    ("series: []\n", "non-empty list of series"),
+    ("achiever: {kind: box, indices: [0, 1], half_widths: [0.1, 0.1]}\nseries: [[[0.1]]]\n", "another size"),
+    ("achiever: {kind: ball}\nseries: [[[0.1]]]\n", "achiever"),
+])
+def test_bad_stopgap_subgoal_file(tmp_path, content, match):
+    path = tmp_path / "bad.yaml"
+    path.write_text(content)
+    with pytest.raises(ValueError, match=match):
+        read_subgoal_yaml(path)
+
+
+TINY_RESUME = ("env=gym", "env.id=CartPole-v1", "agent=dqn", "agent.init_random_frames=20", "runs=3", "episodes=40",
+               "env.num_envs=2", "seed=5", *QUIET)
+
+
+def test_resume_after_ctrl_c_gives_the_uninterrupted_outputs(tmp_path):
+    ref = tmp_path / "ref"
+    assert train(*TINY_RESUME, f"hydra.run.dir={ref}").returncode == 0
+    job = tmp_path / "job"
+    p = start_and_stop(job, signal.SIGINT, *TINY_RESUME, "checkpoint_interval_s=0.2", after_s=0.0)
+    assert p.returncode == 130, p.communicate()[1][-2000:] if p.stderr else p.returncode
+    assert (job / "summary_partial.json").is_file() and not (job / "summary.json").exists()
+    r = train(*TINY_RESUME, "checkpoint_interval_s=0.2", f"resume={job}", f"hydra.run.dir={job}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert (job / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
