@@ -99,6 +99,11 @@ MEASURES = {
     "steps": Measure("episode", "steps", True, "time_to_threshold_episodes", "asymptotic_steps", "log"),
     "success": Measure("epoch", "test success rate", False, "time_to_threshold_epochs", "asymptotic_success_rate",
                        "linear"),
+    # Gymnasium jobs (env=gym; srs_torchrl.metrics.levels): smoothed per-episode return, success or length
+    "return": Measure("episode", "return", False, "time_to_threshold_episodes", "asymptotic_return", "linear"),
+    "episode_success": Measure("episode", "success rate", False, "time_to_threshold_episodes", "asymptotic_success",
+                               "linear"),
+    "episode_steps": Measure("episode", "steps", True, "time_to_threshold_episodes", "asymptotic_steps", "log"),
 }
 
 
@@ -151,7 +156,14 @@ def find_jobs(paths: list[str | Path]) -> list[Job]:
             if not (d / "config.yaml").is_file():
                 continue
             cfg = yaml.safe_load((d / "config.yaml").read_text())
-            if (d / "episodes.csv").is_file():
+            env_name = cfg["env"]["name"]
+            if (d / "episodes.csv").is_file() and env_name == "gym":  # one domain per task and learner
+                from srs_torchrl.metrics.levels import read_level_curves
+
+                name = "episodes.csv"
+                curve, goal, series, measure = read_level_curves(d / name, cfg)
+                env_name = f"{cfg['env']['id']}_{cfg['agent']['name']}"  # a file-name-safe domain name
+            elif (d / "episodes.csv").is_file():
                 measure, name = "steps", "episodes.csv"
                 curve, goal, series = _read_curves(d / name, int(cfg["episodes"]), "episode", "steps")
             elif (d / "epochs.csv").is_file():
@@ -167,7 +179,7 @@ def find_jobs(paths: list[str | Path]) -> list[Job]:
             method = job_method(sh)
             if measure == "success" and (cfg.get("agent") or {}).get("her") == "none":
                 method += "_noher"  # DDPG without hindsight replay (jobs from before agent.her: unchanged)
-            jobs.append(Job(d, cfg["env"]["name"], method, float(sh.get("eta", 0.0)), cfg, curve, goal, series,
+            jobs.append(Job(d, env_name, method, float(sh.get("eta", 0.0)), cfg, curve, goal, series,
                             measure))
     if not jobs:
         raise ValueError("no finished job (config.yaml + summary.json + episodes.csv or epochs.csv) under "
@@ -182,6 +194,10 @@ def time_to_threshold(curve: np.ndarray, goal: np.ndarray, thresholds, window: i
     a test success rate ``>=`` the threshold (``success``), as ``summary.json``; NaN where never."""
     import torch
 
+    if measure in ("return", "episode_success", "episode_steps"):  # Gymnasium jobs: smoothed, then the level
+        from srs_torchrl.metrics.levels import time_to_level
+
+        return time_to_level(torch.from_numpy(curve), thresholds, window, measure != "episode_steps").numpy()
     if measure == "success":
         from srs_torchrl.metrics.success import epochs_to_success
 
@@ -429,11 +445,11 @@ def render_markdown(report: dict) -> str:
         budget = " / ".join(f"{b}" for b in budgets) + f" {unit}s"
         lines += [f"## {env}", "", "Runs pooled per method: " + ", ".join(
             f"{lab} {m['runs']} runs x {m['horizon']} {unit}s (eta {m['eta']:g})" for lab, m in methods.items()), ""]
+        sm = f" after a {dom['smoothing']}-episode moving average" if dom["smoothing"] > 1 else ""
         if measure.lower_is_better:
-            sm = f" after a {dom['smoothing']}-episode moving average" if dom["smoothing"] > 1 else ""
             what = f"{unit}s until the steps per episode fall to the threshold{sm}"
         else:
-            what = f"{unit}s until the {measure.name} reaches the threshold"
+            what = f"{unit}s until the {measure.name} reaches the threshold{sm}"
         if dom.get("rule"):
             who = {"ours": "our convention", "authors": "the authors' convention"}.get(dom["convention"],
                                                                                      dom["convention"])

@@ -97,3 +97,35 @@ def summarize_levels(scores: torch.Tensor, series: torch.Tensor, measure: str, t
                                            for j, t in enumerate(thresholds)}, key: asym[r].item()}
                     for r in range(scores.shape[0])],
     }
+
+
+#: A Gymnasium job's ``env.metrics.measure`` -> the report's measure key (``srs_torchrl.report.MEASURES``).
+REPORT_MEASURES = {"return": "return", "success": "episode_success", "steps": "episode_steps"}
+
+
+def read_level_curves(episodes_csv, cfg: dict):
+    """A finished Gymnasium job's ``[runs, episodes]`` measure, goal flags and series labels, from its
+    ``episodes.csv`` and its saved config (what the report reads), and the report's measure key.
+
+    Examples:
+        >>> # curve, goal, series, key = read_level_curves(job / "episodes.csv", yaml.safe_load(config))
+    """
+    import csv
+
+    import numpy as np
+
+    with open(episodes_csv, newline="") as f:
+        rows = list(csv.DictReader(f))
+    runs, episodes = (max(int(r["run"]) for r in rows) + 1 if rows else 0), int(cfg["episodes"])
+    cols = {k: torch.full((runs, episodes), math.nan, dtype=torch.float64) for k in ("steps", "terminated", "env_return")}
+    series = np.full(runs, -1)
+    for r in rows:
+        i, e = int(r["run"]), int(r["episode"]) - 1
+        for k in cols:
+            cols[k][i, e] = float(r[k])
+        series[i] = int(r["series"])
+    m = cfg["env"]["metrics"]
+    scores = episode_scores(m["measure"], cols["steps"], cols["terminated"], cols["env_return"],
+                            m.get("success", "terminated"), m.get("success_return"))
+    goal = (cols["terminated"] == 1).numpy()
+    return scores.numpy(), goal, series, REPORT_MEASURES[m["measure"]]
