@@ -31,7 +31,7 @@ TASKS = {
     # DoorKey's view: subgoals on three of its 147 codes (the cell in front of the agent: object, colour, state)
     "MiniGrid-DoorKey-5x5-v0": dict(spec=dict(imports=("minigrid",), wrappers=(
         "minigrid.wrappers:ImgObsWrapper", "gymnasium.wrappers:FlattenObservation")),
-        centres=[[5, 4, 0], [4, 4, 0], [8, 1, 0]], hw=[0.5, 0.5, 0.5], indices=[66, 67, 68]),
+        centres=[[5, 4, 0], [4, 4, 2], [8, 1, 0]], hw=[0.5, 0.5, 0.5], indices=[78, 79, 80]),
 }
 
 

@@ -227,7 +227,6 @@ class PPOConfig:
     loss_critic_type: str = "l2"
     normalize_advantage: bool = True
     max_grad_norm: Optional[float] = 0.5
-    anneal_lr: bool = False
 
 
 @dataclass

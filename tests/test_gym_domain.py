@@ -167,3 +167,53 @@ def test_resume_after_ctrl_c_gives_the_uninterrupted_outputs(tmp_path):
     r = train(*TINY_RESUME, "checkpoint_interval_s=0.2", f"resume={job}", f"hydra.run.dir={job}")
     assert r.returncode == 0, r.stderr[-3000:]
     assert (job / "episodes.csv").read_text() == (ref / "episodes.csv").read_text()
+
+
+@pytest.mark.parametrize("overrides", [
+    ["env=gym", "env.id=CartPole-v1"], ["env=gym", "env.id=CartPole-v1", "agent=dqn"], ["env=cartpole"],
+    ["env=doorkey"], ["env=doorkey", "agent=dqn"], ["env=mountaincar_continuous"],
+    ["env=gym", "env.id=Pendulum-v1", "agent=sac", "+env.kwargs.g=9.81"],
+    ["env=gym", "env.id=MountainCar-v0", "agent=dqn", "shaping=nrs", "shaping.subgoals=x.yaml"],
+])
+def test_presets_compose(overrides):
+    from hydra import compose, initialize_config_dir
+
+    from srs_torchrl.config import register_configs
+    from srs_torchrl.config_dir import CONF_DIR
+
+    register_configs()
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    assert cfg.env.name == "gym" and cfg.agent.name in ("dqn", "ppo", "sac")
+    assert cfg.runs == cfg.env.runs and cfg.episodes == cfg.env.episodes
+    if "shaping=nrs" not in overrides:
+        assert cfg.shaping.name == "none"  # a new task has no shipped subgoals
+
+
+def test_dqn_learns_cartpole(tmp_path):
+    """DQN (RL Zoo's CartPole values, conf/agent/cartpole.yaml) past a mean return of 150 over its last
+    20 episodes, one run, in well under a minute of training on one core."""
+    job = tmp_path / "job"
+    r = train("env=cartpole", "runs=1", "episodes=200", "seed=1", *QUIET, f"hydra.run.dir={job}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    s = json.loads((job / "summary.json").read_text())
+    assert s["asymptotic_return"]["mean"] > 150, s["asymptotic_return"]
+    assert s["wall_s"] < 60
+
+
+@pytest.mark.slow
+def test_ppo_learns_doorkey(tmp_path):
+    pytest.importorskip("minigrid")
+    job = tmp_path / "job"
+    r = train("env=doorkey", "runs=1", "episodes=1200", *QUIET, f"hydra.run.dir={job}", timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    s = json.loads((job / "summary.json").read_text())
+    assert s["asymptotic_success"]["mean"] > 0.5, s["asymptotic_success"]
+
+
+def test_nan_stop(tmp_path):
+    job = tmp_path / "job"
+    r = train("env=gym", "env.id=CartPole-v1", "agent=dqn", "agent.init_random_frames=20", "agent.lr=1e30",
+              "runs=1", "episodes=50", "env.num_envs=2", *QUIET, f"hydra.run.dir={job}")
+    assert r.returncode == 2 and "non-finite" in r.stderr and "the learner diverged" in r.stderr, r.stderr[-2000:]
+    assert not (job / "summary.json").exists()
