@@ -49,7 +49,6 @@ def ours(env_id: str, num_envs: int, fpb: int, extra: list[str]) -> tuple[float,
 
 
 def torchrl_loop(env_id: str, num_envs: int, frames: int, fpb: int, agent: dict) -> tuple[float, int]:
-    from tensordict.nn import TensorDictModule  # noqa: F401
     from torchrl.collectors import Collector
     from torchrl.data import LazyTensorStorage, ReplayBuffer
     from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement

@@ -89,7 +89,8 @@ def summarize_levels(scores: torch.Tensor, series: torch.Tensor, measure: str, t
         "runs": scores.shape[0], "episodes": scores.shape[1], "measure": measure, "higher_is_better": higher,
         "smoothing": int(smoothing),
         "asymptotic_window": f"last {window} episodes ({scores.shape[1] - window + 1}-{scores.shape[1]})",
-        "time_to_threshold": {f"{t:g}": describe(ttt[:, j], cap=float(scores.shape[1])) for j, t in enumerate(thresholds)},
+        "time_to_threshold": {f"{t:g}": describe(ttt[:, j], cap=float(scores.shape[1]))
+                              for j, t in enumerate(thresholds)},
         key: describe(asym),
         "curve": scores.mean(0).tolist(),
         "per_run": [{"run": r, "series": int(series[r]),
@@ -117,7 +118,8 @@ def read_level_curves(episodes_csv, cfg: dict):
     with open(episodes_csv, newline="") as f:
         rows = list(csv.DictReader(f))
     runs, episodes = (max(int(r["run"]) for r in rows) + 1 if rows else 0), int(cfg["episodes"])
-    cols = {k: torch.full((runs, episodes), math.nan, dtype=torch.float64) for k in ("steps", "terminated", "env_return")}
+    cols = {k: torch.full((runs, episodes), math.nan, dtype=torch.float64)
+            for k in ("steps", "terminated", "env_return")}
     series = np.full(runs, -1)
     for r in rows:
         i, e = int(r["run"]), int(r["episode"]) - 1

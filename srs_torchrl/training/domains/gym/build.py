@@ -53,7 +53,8 @@ class GymExperiment:
 def build_gym_experiment(cfg: DictConfig) -> GymExperiment:
     """The registry's ``Learner.experiment`` for ``agent=dqn|ppo|sac`` on ``env=gym``."""
     if cfg.env.name != "gym":
-        raise ValueError(f"agent={cfg.agent.name} learns Gymnasium tasks (env=gym env.id=...), got env={cfg.env.name!r}")
+        raise ValueError(f"agent={cfg.agent.name} learns Gymnasium tasks (env=gym env.id=...), "
+                         f"got env={cfg.env.name!r}")
     check_gym_id(str(cfg.env.id), tuple(cfg.env.imports))
     sh = cfg.shaping
     shaped = sh.potential != "none"

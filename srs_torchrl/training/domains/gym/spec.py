@@ -67,6 +67,7 @@ def gym_spec(cfg: DictConfig, learnings: int) -> GymSpec:
         id=str(ec.id), num_envs=int(ec.num_envs), episodes=int(cfg.episodes), learnings=int(learnings),
         gamma=float(ag.gamma), agent=OmegaConf.to_container(ag, resolve=True),
         kwargs=OmegaConf.to_container(ec.kwargs, resolve=True), imports=tuple(ec.imports),
-        wrappers=tuple(ec.wrappers), vector=str(ec.vector), max_steps=None if ec.max_steps is None else int(ec.max_steps),
+        wrappers=tuple(ec.wrappers), vector=str(ec.vector),
+        max_steps=None if ec.max_steps is None else int(ec.max_steps),
         obs_scale=None if ec.obs_scale is None else float(ec.obs_scale), seed=int(cfg.seed), device=str(cfg.device),
     )

@@ -30,7 +30,8 @@ def read_subgoal_yaml(path: str | Path, env_achiever: dict | None = None) -> tup
     Examples:
         >>> import tempfile, os
         >>> p = os.path.join(tempfile.mkdtemp(), "s.yaml")
-        >>> _ = open(p, "w").write("achiever: {kind: box, indices: [0], half_widths: [0.1]}\\nseries: [[[-0.5], [0.4]]]\\n")
+        >>> text = "achiever: {kind: box, indices: [0], half_widths: [0.1]}\\nseries: [[[-0.5], [0.4]]]\\n"
+        >>> _ = open(p, "w").write(text)
         >>> series, achiever = read_subgoal_yaml(p)
         >>> series.centres.shape, type(achiever).__name__
         (torch.Size([1, 2, 1]), 'BoxAchiever')
