@@ -13,7 +13,7 @@ SUBGOALS = "achiever: {kind: box, indices: [0], half_widths: [0.1]}\nseries:\n  
 
 def test_levels_higher_and_lower_is_better():
     scores = torch.tensor([[0.0, 0.0, 1.0, 1.0], [1.0, 1.0, 1.0, 1.0]], dtype=torch.float64)
-    assert time_to_level(scores, [0.5], 2, True).tolist() == [[3.0], [1.0]]  # (0 + 1) / 2 at episode 3
+    assert time_to_level(scores, [0.5], 2, True).tolist() == [[3.0], [2.0]]  # a full window first
     assert time_to_level(torch.tensor([[30.0, 10.0]]), [20], 1, False).tolist() == [[2.0]]
     s = summarize_levels(scores, torch.tensor([-1, -1]), "success", [0.5, 2.0], 2, 2)
     assert s["time_to_threshold"]["2"]["never_reached"] == 2 and s["time_to_threshold"]["2"]["mean_capped"] == 4.0

@@ -28,9 +28,9 @@ def episode_scores(measure: str, steps, terminated, env_return, success: str = "
     """``[runs, episodes]`` of the measure from the episode columns (float64; NaN stays NaN).
 
     Examples:
-        >>> steps, term, ret = torch.tensor([[9.0, 4.0]]), torch.tensor([[0.0, 1.0]]), torch.tensor([[0.0, 0.9]])
+        >>> steps, term, ret = torch.tensor([[9.0, 4.0]]), torch.tensor([[0.0, 1.0]]), torch.tensor([[0.0, 0.5]])
         >>> episode_scores("success", steps, term, ret).tolist(), episode_scores("return", steps, term, ret).tolist()
-        ([[0.0, 1.0]], [[0.0, 0.9]])
+        ([[0.0, 1.0]], [[0.0, 0.5]])
     """
     if measure not in LEVEL_MEASURES:
         raise ValueError(f"env.metrics.measure={measure!r}: expected one of {list(LEVEL_MEASURES)}")

@@ -71,7 +71,7 @@ class DQNLearner(GymLearner):
         self.greedy.step(frames)
 
     def update(self, batch) -> dict[str, float]:
-        flat = batch.reshape(-1)
+        flat = batch.detach().reshape(-1)
         self.buffer.extend(flat)
         self._frames += flat.numel()
         if self._frames < max(self.init_random_frames, self.agent["batch_size"]):

@@ -47,7 +47,7 @@ class PPOLearner(GymLearner):
 
     def update(self, batch) -> dict[str, float]:
         with torch.no_grad():
-            batch = self.gae(batch)  # [num_envs, T]: time is the last batch dim
+            batch = self.gae(batch.detach())  # [num_envs, T]: time is the last batch dim
         flat = batch.reshape(-1)
         mb = min(int(self.agent["mini_batch_size"]), flat.numel())
         sums: dict[str, float] = {}

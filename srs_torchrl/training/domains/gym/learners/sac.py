@@ -55,7 +55,7 @@ class SACLearner(GymLearner):
         self._frames, self._owed = 0, 0.0
 
     def update(self, batch) -> dict[str, float]:
-        flat = batch.reshape(-1)
+        flat = batch.detach().reshape(-1)
         self.buffer.extend(flat)
         self._frames += flat.numel()
         if self._frames < max(self.init_random_frames, self.agent["batch_size"]):
