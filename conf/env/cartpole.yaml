@@ -5,7 +5,7 @@ defaults:
   - _self_
 
 id: CartPole-v1
-num_envs: 1
+num_envs: 8          # 8 copies: the same learning per frame as RL Zoo's 1, 8x fewer TorchRL env steps
 runs: 3
 episodes: 300
 metrics:
