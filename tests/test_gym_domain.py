@@ -207,7 +207,7 @@ def test_dqn_learns_cartpole(tmp_path):
 def test_ppo_learns_doorkey(tmp_path):
     pytest.importorskip("minigrid")
     job = tmp_path / "job"
-    r = train("env=doorkey", "runs=1", "episodes=1200", *QUIET, f"hydra.run.dir={job}", timeout=900)
+    r = train("env=doorkey", "runs=1", "episodes=600", *QUIET, f"hydra.run.dir={job}", timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     s = json.loads((job / "summary.json").read_text())
     assert s["asymptotic_success"]["mean"] > 0.5, s["asymptotic_success"]
