@@ -1,6 +1,8 @@
 """The generic PPO job's env steps per second beside TorchRL's own PPO example loop, same env and batch.
 
     python benchmarks/gym_ppo_vs_torchrl_loop.py [--env CartPole-v1] [--num-envs 8] [--frames 8192] [--repeats 3]
+    python benchmarks/gym_ppo_vs_torchrl_loop.py --env MiniGrid-DoorKey-5x5-v0 --imports minigrid \\
+        --wrappers minigrid.wrappers:ImgObsWrapper gymnasium.wrappers:FlattenObservation
 
 Ours: ``run_job`` (the function ``python -m srs_torchrl.train`` calls) with ``env=gym agent=ppo``, one
 run, shaping off, no logger; its rate is summary.json's ``steps_per_second`` (the training loop's
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -48,7 +51,8 @@ def ours(env_id: str, num_envs: int, fpb: int, extra: list[str]) -> tuple[float,
     return s["steps_per_second"], s["env_steps"]
 
 
-def torchrl_loop(env_id: str, num_envs: int, frames: int, fpb: int, agent: dict) -> tuple[float, int]:
+def torchrl_loop(env_id: str, num_envs: int, frames: int, fpb: int, agent: dict, imports=(), wrappers=()
+                 ) -> tuple[float, int]:
     from torchrl.collectors import Collector
     from torchrl.data import LazyTensorStorage, ReplayBuffer
     from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
@@ -59,7 +63,8 @@ def torchrl_loop(env_id: str, num_envs: int, frames: int, fpb: int, agent: dict)
     from srs_torchrl.training.domains.gym.learners.nets import make_actor, make_state_value
     from srs_torchrl.training.domains.gym.spec import GymSpec
 
-    env = make_gym_env(GymSpec(env_id, num_envs, 1, 1, agent["gamma"], {}), seed=0)
+    env = make_gym_env(GymSpec(env_id, num_envs, 1, 1, agent["gamma"], {}, imports=tuple(imports),
+                               wrappers=tuple(wrappers)), seed=0)
     actor, critic = make_actor(env, agent["hidden"]), make_state_value(env, agent["hidden"])
     fpb = math.ceil(fpb / num_envs) * num_envs
     collector = Collector(env, actor, frames_per_batch=fpb, total_frames=frames, auto_register_policy_transforms=False)
@@ -99,19 +104,24 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=8192)
     p.add_argument("--frames-per-batch", type=int, default=1024)
     p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--extra", nargs="*", default=[])
+    p.add_argument("--imports", nargs="*", default=[])
+    p.add_argument("--wrappers", nargs="*", default=[])
     a = p.parse_args()
     torch.set_num_threads(1)
     agent = dict(gamma=0.99, lr=3e-4, hidden=[64, 64], mini_batch_size=64, epochs=10, gae_lambda=0.95,
                  clip_epsilon=0.2, critic_coeff=0.25, max_grad_norm=0.5)
     print(f"{a.env}, {a.num_envs} copies, {a.frames_per_batch} frames per batch, {a.frames} frames; "
           f"load {os.getloadavg()[0]:.2f}")
+    ratios = []
     for i in range(a.repeats):
-        ref, episodes = torchrl_loop(a.env, a.num_envs, a.frames, a.frames_per_batch, agent)
+        ref, episodes = torchrl_loop(a.env, a.num_envs, a.frames, a.frames_per_batch, agent, a.imports, a.wrappers)
         ours.episodes = max(episodes, 1)
-        sps, steps = ours(a.env, a.num_envs, a.frames_per_batch, a.extra)
+        extra = [f"env.imports=[{','.join(a.imports)}]", f"env.wrappers=[{','.join(a.wrappers)}]"]
+        sps, steps = ours(a.env, a.num_envs, a.frames_per_batch, extra)
+        ratios.append(sps / ref)
         print(f"repeat {i + 1}: torchrl loop {ref:.0f} steps/s ({a.frames} frames, {episodes} episodes); "
-              f"ours {sps:.0f} steps/s ({steps} frames); ratio {sps / ref:.2f}")
+              f"ours {sps:.0f} steps/s ({steps} frames); ratio {sps / ref:.2f}; load {os.getloadavg()[0]:.2f}")
+    print(f"median ratio ours / torchrl loop: {statistics.median(ratios):.2f}")
 
 
 if __name__ == "__main__":
