@@ -54,6 +54,7 @@ def test_unknown_env_id_fails_before_training(tmp_path):
 
 
 @pytest.mark.parametrize("args,match", [
+    ((), "env=gym needs the Gymnasium id: env.id=<id>"),
     (("env.id=Pendulum-v1", "agent=dqn"), "agent=dqn needs a Discrete action space"),
     (("env.id=CartPole-v1", "agent=sac"), "agent=sac needs a Box action space"),
     (("env.id=CartPole-v1", "agent=dqn", "agent.target_update=sometimes"), "agent.target_update='sometimes'"),

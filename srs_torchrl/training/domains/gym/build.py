@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from srs_torchrl.shaping import Achiever, SubgoalSeries, SubgoalShaping, make_potential
 from srs_torchrl.training.domains.gym.env import check_gym_id, make_gym_env
@@ -55,6 +55,8 @@ def build_gym_experiment(cfg: DictConfig) -> GymExperiment:
     if cfg.env.name != "gym":
         raise ValueError(f"agent={cfg.agent.name} learns Gymnasium tasks (env=gym env.id=...), "
                          f"got env={cfg.env.name!r}")
+    if OmegaConf.is_missing(cfg.env, "id"):
+        raise ValueError("env=gym needs the Gymnasium id: env.id=<id> (e.g. env.id=CartPole-v1)")
     check_gym_id(str(cfg.env.id), tuple(cfg.env.imports))
     sh = cfg.shaping
     shaped = sh.potential != "none"
