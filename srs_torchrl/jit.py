@@ -21,4 +21,4 @@ def numba_available() -> bool:
 
 def njit(fn):
     """``numba.njit(cache=True, nogil=True)`` (or ``fn`` itself without numba)."""
-    return fn if _numba_njit is None else _numba_njit(cache=True, nogil=True)(fn)
+    return fn if _numba_njit is None else _numba_njit(cache=True, nogil=True, inline="always")(fn)

@@ -6,7 +6,23 @@ from srs_torchrl.shaping.potentials import (
     NAIVE_VARIANTS, CounterPotential, NaiveEntryBonus, NaivePotential, NaiveTransitionPotential, Potential,
 )
 
-__all__ = ["make_potential"]
+__all__ = ["make_potential", "fixed_potential_class"]
+
+#: The naive potential's classes by ``shaping.variant``.
+NAIVE_CLASSES = {"paper": NaivePotential, "authors": NaiveTransitionPotential, "entry_bonus": NaiveEntryBonus}
+
+
+def fixed_potential_class(kind: str, variant: str = "paper") -> type | None:
+    """The class :func:`make_potential` builds for a fixed potential (``counter``, ``naive``), None
+    for ``learned`` or ``none``: what a kernel that implements the fixed potentials looks up.
+
+    Examples:
+        >>> fixed_potential_class("naive", "authors").__name__, fixed_potential_class("learned")
+        ('NaiveTransitionPotential', None)
+    """
+    if kind == "naive":
+        return NAIVE_CLASSES[variant]
+    return CounterPotential if kind == "counter" else None
 
 
 def make_potential(kind: str, eta: float, num_subgoals: int | None = None, groups: int = 1, lr: float = 0.1,
@@ -23,7 +39,7 @@ def make_potential(kind: str, eta: float, num_subgoals: int | None = None, group
     if variant not in NAIVE_VARIANTS:
         raise ValueError(f"shaping.variant={variant!r}: expected one of {NAIVE_VARIANTS}")
     if kind == "naive":
-        return {"paper": NaivePotential, "authors": NaiveTransitionPotential, "entry_bonus": NaiveEntryBonus}[variant](eta)
+        return NAIVE_CLASSES[variant](eta)
     if variant != "paper" and kind != "none":
         raise ValueError(f"shaping.variant={variant!r} applies to the naive potential (NRS) only, not {kind!r}")
     if kind == "counter":

@@ -152,9 +152,10 @@ def build_experiment(cfg: DictConfig) -> Experiment:
             SubgoalShaping(
                 series.to(device), achiever=achiever,
                 # learned: one value table per env (every env is an independent run here)
-                potential=make_potential(sh.potential, sh.eta, num_subgoals=series.num_subgoals, groups=n_envs,
-                                         lr=sh.learned_lr, init=sh.learned_init, variant=sh.variant),
-                gamma=spec.gamma, terminal_potential=sh.terminal_potential,
+                potential=make_potential(spec.shaping.potential, spec.shaping.eta, num_subgoals=series.num_subgoals,
+                                         groups=n_envs, lr=sh.learned_lr, init=sh.learned_init,
+                                         variant=spec.shaping.variant),
+                gamma=spec.shaping.gamma, terminal_potential=spec.shaping.terminal_potential,
             )
         )
         reward_keys.append("env_reward")

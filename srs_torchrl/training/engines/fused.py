@@ -46,8 +46,8 @@ def common_unsupported(experiment) -> str | None:
         return "an experiment without a domain spec (build_experiment makes one)"
     if env_transform(env, RewardSum) is None:
         return "an env without RewardSum (the episode returns)"
-    shaping = env_transform(env, SubgoalShaping)
-    if shaping is not None and not shaping.potential.stationary:
+    shaping = experiment.spec.shaping
+    if shaping is not None and shaping.potential == "learned":
         return "a learned potential (the fused engines implement the fixed potentials)"
     if type(experiment.optimizer) is not torch.optim.SGD:
         return "an optimizer other than plain SGD"
@@ -144,8 +144,9 @@ class FusedEngine(OnPolicyEngine):
         node, new_count, on_subgoal = advance_subgoals(hits, node, count, successors, self.requires)
         phi_next = sh.potential(new_count, node, on_subgoal, new_count != count).to(torch.float32)
         count = new_count
+        spec = self.spec.shaping
         if sh.potential.potential_based:
-            term = shaping_term(phi, phi_next, terminated, sh.gamma, sh.terminal_potential)
+            term = shaping_term(phi, phi_next, terminated, spec.gamma, spec.terminal_potential)
         else:  # a non-potential bonus (NaiveEntryBonus), as SubgoalShaping._step applies it
             term = sh.potential.bonus(phi, phi_next)
         shaped = reward + term.to(reward.dtype)

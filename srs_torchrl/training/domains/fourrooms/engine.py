@@ -32,6 +32,9 @@ def fused_unsupported(experiment) -> str | None:
     base, spec = experiment.env.base_env, getattr(experiment, "spec", None)
     if not isinstance(base, FourRoomsEnv) or not isinstance(spec, FourRoomsSpec):
         return f"the fused SARSA engine runs FourRoomsEnv, not {type(base).__name__}"
+    env_numbers = (base.start, base.goal, base.slip, base.goal_reward)
+    if env_numbers != (spec.start, spec.goal, spec.slip, spec.goal_reward):  # a hand-built experiment
+        return f"an env whose start, goal, slip, goal reward {env_numbers} are not its spec's"
     if spec.slip_mode != "sutton":
         return f"env.slip_mode={spec.slip_mode!r} (the fused engine implements the 'sutton' slip)"
     if spec.target not in SARSA_FUSED_TARGETS:
@@ -93,8 +96,8 @@ class FusedSARSAEngine(FusedEngine):
         """The shaping rule as tables (``SubgoalShaping.lookup_tables``), the reset values, the
         dynamics and the update's numbers, as the compiled loop's named tuples of numpy arrays."""
         n, base, spec, nb = self.n_envs, self.base, self.spec, sarsa_numba
-        self._env = nb.FourRoomsDynamics(base.table.numpy(), int(base.goal), int(base.start), float(base.goal_reward),
-                                         float(np.float32(base.slip)), 0 if self.max_steps is None else int(self.max_steps))
+        self._env = nb.FourRoomsDynamics(base.table.numpy(), spec.goal, spec.start, spec.goal_reward,
+                                         float(np.float32(spec.slip)), 0 if self.max_steps is None else int(self.max_steps))
         self._rates = nb.SarsaRates(self.gamma, self.lr, sarsa_numba.torch_add_fuses(), self.temperature,
                                     spec.target == "expected")
         if self.shaping is not None:
@@ -105,7 +108,7 @@ class FusedSARSAEngine(FusedEngine):
                 True, tab["new_node"].numpy(), tab["advanced"].numpy(), tab["on_subgoal"].numpy(),
                 tab["potential"].numpy(), (torch.arange(n) if rows > 1 else torch.zeros(n, dtype=torch.long)).numpy(),
                 self.node0.numpy(), self.count0.numpy(), self.phi0.numpy(),
-                self.shaping.terminal_potential == "zero", float(self.shaping.gamma))
+                spec.shaping.terminal_potential == "zero", spec.shaping.gamma)
         else:
             self._tables = nb.LookupTables(
                 False, np.zeros((1, 1, 1), np.int64), np.zeros((1, 1, 1), np.bool_), np.zeros((1, 1), np.bool_),
@@ -113,13 +116,13 @@ class FusedSARSAEngine(FusedEngine):
                 np.zeros(n, np.int64), np.zeros(n, np.float32), False, 0.0)
 
     def _start(self, fresh: bool) -> None:
-        self.s = torch.full((self.n_envs,), self.base.start, dtype=torch.long)
+        self.s = torch.full((self.n_envs,), self.spec.start, dtype=torch.long)
         # The Collector's first policy call: [n, 4] uniforms for a_0 at the reset state.
         u = torch.rand(self.n_envs, self.base.n_actions) if fresh else None
         self.a = None if u is None else gumbel_max(self.qtable.table.detach()[self.idx, self.s] / self.temperature, u)
 
     def _start_observation(self) -> torch.Tensor:
-        return torch.full((self.n_envs,), self.base.start, dtype=torch.long)
+        return torch.full((self.n_envs,), self.spec.start, dtype=torch.long)
 
     def extra_state_dict(self) -> dict:
         return {"env_rng": self.base.rng.get_state()}
@@ -143,9 +146,9 @@ class FusedSARSAEngine(FusedEngine):
         if u_slip is not None:
             u_slip, shift = u_slip[idx], shift[idx]
         u_next, u_fresh = u_next[idx], u_fresh[idx]
-        s2 = fourrooms_move(base.table, s, a, base.slip, u_slip, shift)
-        terminated = s2 == base.goal
-        reward = terminated.to(torch.float32) * base.goal_reward
+        s2 = fourrooms_move(base.table, s, a, self.spec.slip, u_slip, shift)
+        terminated = s2 == self.spec.goal
+        reward = terminated.to(torch.float32) * self.spec.goal_reward
         steps = steps + 1
         truncated = torch.zeros_like(terminated) if self.max_steps is None else steps >= self.max_steps
         done = terminated | truncated
@@ -154,7 +157,7 @@ class FusedSARSAEngine(FusedEngine):
         ep_ret = ep_ret + shaped
         ep_env_ret = ep_env_ret + reward
         # The next state of the stream (a reset one where the episode ended) and its action.
-        s_next = torch.where(done, base.start, s2)
+        s_next = torch.where(done, self.spec.start, s2)
         a_next = gumbel_max(table[idx, s_next] / self.temperature, u_next)
         # a' of the transition: the executed next action, or drawn afresh at s' after a truncation.
         q_next = table[idx, s2]
@@ -196,7 +199,7 @@ class FusedSARSAEngine(FusedEngine):
         base, n, k = self.base, self.n_envs, self.BLOCK
         # The torch kernel's draws of k steps, in its order (for the whole batch, indexed by env):
         # the env's slip u and shift, then the policy's [n, 4] uniforms of a_{t+1} and of a fresh a'.
-        if base.slip != 0.0:
+        if self.spec.slip != 0.0:
             u_slip, shift = base.slip_draws(steps=k)
         else:
             u_slip, shift = torch.zeros(1, 1), torch.zeros(1, 1, dtype=torch.long)

@@ -138,8 +138,9 @@ def sarsa_block(n_steps, budget, lp, rc, dr, env, sh, rates, log, out):  # pragm
         q = lp.table[r]
         k = 0
         while k < limit:
+            # (the shift is read only where the action slips, as the torch kernel's where does)
             u = dr.u_slip[k, r] if env.slip > 0.0 else np.float32(1.0)
-            shift = dr.shift[k, r] if env.slip > 0.0 else 0
+            shift = dr.shift[k, r] if u < env.slip else 0
             s2 = fourrooms_move_one(env.move, si, ai, env.slip, u, shift)
             term = s2 == env.goal
             reward = reward_goal if term else zero

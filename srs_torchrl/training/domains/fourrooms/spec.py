@@ -7,7 +7,9 @@ from dataclasses import dataclass
 
 from omegaconf import DictConfig
 
+from srs_torchrl.envs.fourrooms import parse_layout
 from srs_torchrl.training.domains.checks import EpisodeSpec, episode_fields
+from srs_torchrl.training.domains.fourrooms.env import layout_text
 
 __all__ = ["FourRoomsSpec", "fourrooms_spec", "SARSA_FUSED_TARGETS"]
 
@@ -24,9 +26,13 @@ class FourRoomsSpec(EpisodeSpec):
     slip: float
     slip_mode: str
     goal_reward: float
+    start: int
+    goal: int  # resolved: env.goal, or the layout's last free cell when it is null (FourRoomsEnv's rule)
 
 
 def fourrooms_spec(cfg: DictConfig, n_envs: int) -> FourRoomsSpec:
     ag, env = cfg.agent, cfg.env
+    goal = parse_layout(layout_text(env))[0].shape[0] - 1 if env.goal is None else int(env.goal)
     return FourRoomsSpec(**episode_fields(cfg, n_envs), temperature=float(ag.temperature), target=str(ag.target),
-                         slip=float(env.slip), slip_mode=str(env.slip_mode), goal_reward=float(env.goal_reward))
+                         slip=float(env.slip), slip_mode=str(env.slip_mode), goal_reward=float(env.goal_reward),
+                         start=int(env.start), goal=goal)

@@ -20,7 +20,6 @@ from srs_torchrl.agents.fourier import fourier_features
 from srs_torchrl.agents.linear_actor_critic import LinearACRates, linear_actor_critic_gradients, linear_values
 from srs_torchrl.agents.qtable import gumbel_max
 from srs_torchrl.envs.pinball import PinballEnv, executed_action, pinball_reward
-from srs_torchrl.shaping.potentials import POTENTIAL_KINDS
 from srs_torchrl.training.domains.pinball.spec import PinballSpec
 from srs_torchrl.training.engines.base import check_finite
 from srs_torchrl.shaping.transform import SubgoalShaping
@@ -35,6 +34,9 @@ def ac_fused_unsupported(experiment) -> str | None:
     base = experiment.env.base_env
     if not isinstance(base, PinballEnv) or not isinstance(getattr(experiment, "spec", None), PinballSpec):
         return f"the fused actor-critic engine runs PinballEnv, not {type(base).__name__}"
+    spec = experiment.spec
+    if (base.noise, base.reward_mode) != (spec.noise, spec.reward_mode):  # a hand-built experiment
+        return f"an env whose noise, reward mode {(base.noise, base.reward_mode)} are not its spec's"
     if base.starts.shape[0] != 1:
         return "a pinball map with several start points (their draws at resets follow the whole batch)"
     loss = experiment.loss
@@ -118,9 +120,9 @@ class FusedActorCriticEngine(FusedEngine):
         u_fresh = torch.rand(n, base.n_actions)[idx]
         if u_noise is not None:
             u_noise, random_action = u_noise[idx], random_action[idx]
-        executed = executed_action(self.a, base.noise, u_noise, random_action)
+        executed = executed_action(self.a, self.spec.noise, u_noise, random_action)
         s2, reached = base.physics(self.s, executed)
-        reward = pinball_reward(executed, reached, base.reward_mode)
+        reward = pinball_reward(executed, reached, self.spec.reward_mode)
         terminated = reached
         steps = self.steps + 1
         truncated = torch.zeros_like(terminated) if self.max_steps is None else steps >= self.max_steps
@@ -172,8 +174,8 @@ class FusedActorCriticEngine(FusedEngine):
         base, sh, basis = self.base, self.shaping, self.basis
         phys = base.kernel if base.kernel is not None else PinballKernel(base.map, ACTION_EFFECTS)
         self._phys = nk.PinballPhysics(phys.effects, phys.bbox, phys.edges, phys.n_edges, phys.r, phys.target[0],
-                                       phys.target[1], phys.target_radius, base.reward_mode == "paper",
-                                       float(base.noise), 0 if self.max_steps is None else int(self.max_steps))
+                                       phys.target[1], phys.target_radius, self.spec.reward_mode == "paper",
+                                       self.spec.noise, 0 if self.max_steps is None else int(self.max_steps))
         node0 = count0 = phi0 = None  # the reset state's history: set by _start_numba
         if sh is not None:
             centres = sh.centres.detach().cpu().contiguous()
@@ -187,8 +189,8 @@ class FusedActorCriticEngine(FusedEngine):
             self._shaping = nk.RadiusShaping(
                 True, centres.numpy(), radius2.numpy(), sh.valid.cpu().contiguous().numpy(),
                 sh.successors.cpu().contiguous().numpy(), requires.numpy(), partial, np.asarray(idx, dtype=np.int64),
-                POTENTIAL_KINDS[type(sh.potential).__name__], float(sh.potential.eta), float(sh.gamma),
-                sh.terminal_potential == "zero", node0, count0, phi0)
+                self.spec.shaping.kind, self.spec.shaping.eta, self.spec.shaping.gamma,
+                self.spec.shaping.terminal_potential == "zero", node0, count0, phi0)
         else:
             z = np.zeros((1, 1))
             self._shaping = nk.RadiusShaping(
@@ -237,7 +239,7 @@ class FusedActorCriticEngine(FusedEngine):
         from srs_torchrl.training.domains.pinball.kernel import ACDraws
 
         base, m = self.base, self.idx.shape[0]
-        if base.noise > 0.0:
+        if self.spec.noise > 0.0:
             u_noise = torch.rand((m, k), generator=base.rng, dtype=torch.float64).numpy()
             random_action = torch.randint(0, base.n_actions, (m, k), generator=base.rng).numpy()
         else:

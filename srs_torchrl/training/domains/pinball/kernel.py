@@ -44,7 +44,7 @@ from srs_torchrl.envs.pinball import executed_action_one, pinball_reward_one
 from srs_torchrl.envs.pinball_numba import ball_step
 from srs_torchrl.jit import njit, numba_available
 from srs_torchrl.shaping.achievers import radius_hit_one
-from srs_torchrl.shaping.potentials import POTENTIAL_KINDS, potential_one
+from srs_torchrl.shaping.potentials import potential_one
 from srs_torchrl.shaping.transform import advance_one, may_count_one, shaping_term_one
 from srs_torchrl.training.domains.pinball.arrays import (  # noqa: F401  (the kernel's argument types)
     ACDraws, ACLoop, FourierStart, PinballPhysics, RadiusShaping,
@@ -83,14 +83,13 @@ def numba_kernel_unsupported(engine) -> str | None:
         return "a CUDA job (the numba kernel runs on CPU)"
     if engine.theta.dtype != torch.float32 or engine.w.dtype != torch.float32:
         return "weights other than float32"
-    sh = engine.shaping
-    if sh is not None:
-        from srs_torchrl.shaping.achievers import RadiusAchiever
-
-        if type(sh.achiever) is not RadiusAchiever:
+    sh, spec = engine.shaping, engine.spec.shaping
+    if spec is not None:
+        if spec.achiever != "radius":
             return f"the {type(sh.achiever).__name__} (the numba kernel implements the radius achiever)"
-        if type(sh.potential).__name__ not in POTENTIAL_KINDS:
-            return f"the {type(sh.potential).__name__} (the numba kernel implements {sorted(POTENTIAL_KINDS)})"
+        if spec.kind is None:
+            return (f"shaping.potential={spec.potential!r} shaping.variant={spec.variant!r} (the numba kernel "
+                    "implements the fixed potentials)")
         if sh.num_subgoals > 62:
             return "more than 62 subgoals"
     return None
@@ -245,7 +244,7 @@ def ac_block(K, budget, lp, rc, dr, phys, sh, basis, rates, log, out):  # pragma
                 break
             # -- the env step: noise, physics, reward, time limit --------------------------------
             u = dr.u_noise[ri, j] if phys.noise > 0.0 else 1.0
-            rand = dr.rand_act[ri, j] if phys.noise > 0.0 else 0
+            rand = dr.rand_act[ri, j] if u < phys.noise else 0
             qx, qy, qvx, qvy, reached, reward = _env_step(phys, px, py, vx, vy, act, u, rand)
             st += 1
             truncated = (not reached) and phys.max_steps > 0 and st >= phys.max_steps
