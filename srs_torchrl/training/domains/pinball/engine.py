@@ -21,7 +21,7 @@ from srs_torchrl.agents.linear_actor_critic import LinearACRates, linear_actor_c
 from srs_torchrl.agents.qtable import gumbel_max
 from srs_torchrl.envs.pinball import PinballEnv, executed_action, pinball_reward
 from srs_torchrl.training.domains.pinball.spec import PinballSpec
-from srs_torchrl.training.engines.base import check_finite
+from srs_torchrl.training.engines.base import check_finite, first_nonfinite
 from srs_torchrl.shaping.transform import SubgoalShaping
 from srs_torchrl.training.engines.fused import FusedEngine, common_unsupported, env_transform, resolve_kernel
 from srs_torchrl.training.engines.kernel_out import OUT_SIZE
@@ -152,7 +152,11 @@ class FusedActorCriticEngine(FusedEngine):
         td = g["td_error"].squeeze(1)
         logits = g["logits"].squeeze(1)
         if not bool((torch.isfinite(shaped) & torch.isfinite(td) & torch.isfinite(logits).all(-1)).all()):
-            # (non-finite logits: the actor's weights are not finite)
+            # Weights made non-finite by the last step's update show here first: that update is
+            # the failure, named at its step as the Collector engine names it.
+            for weights in (theta, w):
+                first_nonfinite([("learner parameter after the update", weights.reshape(weights.shape[0], 1, -1))],
+                                idx, self.stats.iterations)
             check_finite([("reward", shaped), ("td_error", td), ("actor logits", logits)], idx, self.stats.iterations + 1)
         # The SGD step on ActorCriticLoss: p - lr * grad (in place while every run is in the batch).
         if theta.shape[0] == self.n_envs:

@@ -58,7 +58,8 @@ __all__ = ["block_steps", "ac_block", "numba_kernel_unsupported", "start_actions
            "ACDraws", "PinballPhysics", "RadiusShaping", "FourierStart", "LinearACRates"]
 
 #: Error codes the kernel reports (0: none): the NaN stop's value names.
-ERROR_NAMES = {1: "reward", 2: "td_error", 3: "actor logits"}  # 3: the actor's weights are not finite
+#: 4: the weights, made non-finite by the update of the step before (named as the Collector engine names them).
+ERROR_NAMES = {1: "reward", 2: "td_error", 3: "actor logits", 4: "learner parameter after the update"}
 #: Run-steps per block (about): K = clamp(BLOCK_WORK // runs, MIN_K, MAX_K).
 BLOCK_WORK, MIN_K, MAX_K = 65536, 32, 4096
 
@@ -203,6 +204,20 @@ def _first_nonfinite(shaped, td, lg_s):  # pragma: no cover - compiled
 
 
 @njit
+def _first_nonfinite_weight(th, wv):  # pragma: no cover - compiled
+    """The first non-finite weight of one run (the actor's, then the critic's, in memory order), or ``(False, 0.0)``."""
+    for f in range(th.shape[0]):
+        for b in range(th.shape[1]):
+            if not math.isfinite(th[f, b]):
+                return True, th[f, b]
+    for f in range(wv.shape[0]):
+        for b in range(wv.shape[1]):
+            if not math.isfinite(wv[f, b]):
+                return True, wv[f, b]
+    return False, 0.0
+
+
+@njit
 def ac_block(K, budget, lp, rc, dr, phys, sh, basis, rates, log, out):  # pragma: no cover - compiled
     """``K`` env steps (fewer where a run gets its budget) of every run ``lp.idx[i]``, in place.
 
@@ -267,7 +282,14 @@ def ac_block(K, budget, lp, rc, dr, phys, sh, basis, rates, log, out):  # pragma
             v_next = _linear(fnext, wv, a_prime if rates.paper else 0)
             code, bad = _first_nonfinite(shaped, td0_target_one(shaped, v_next, reached, rates.gamma) - value, lg_s)
             if code != 0:
-                limit = record_failure(out, code, ri, j, bad)
+                # Weights made non-finite by the update of step j - 1 show here, in this step's
+                # logits or TD error: the failure is that update's (the Collector engine checks
+                # the weights after each update), so it is named at step j - 1.
+                weights_bad, w_bad = _first_nonfinite_weight(th, wv)
+                if weights_bad:
+                    limit = record_failure(out, 4, ri, j - 1, w_bad)
+                else:
+                    limit = record_failure(out, code, ri, j, bad)
                 break
             td = ac_update(th, wv, ph, act, a_prime, lg_s, tmp, value, v_next, shaped, reached, rates)
             td_sum += abs(td)
