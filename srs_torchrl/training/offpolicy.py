@@ -78,6 +78,7 @@ class OffPolicyExperiment:
     subgoals: dict | None = None  # the runs' subgoals as plain data (written as subgoals.json)
     obs_keys: tuple = ("observation",)  # the networks' input entries (goal-conditioned: + "desired_goal")
     reseed: int | None = None  # multi-goal envs: the base seed of the per-batch env reseeding (None: never)
+    spec: object | None = None  # the DDPGSpec it was built from (domains.fetch.spec)
 
 
 @dataclass

@@ -187,8 +187,8 @@ class EpochJob(Job):
     def engine(self, cfg, x, logger):
         from srs_torchrl.training.offpolicy import OffPolicyTrainer
 
-        ag = cfg.agent
-        return OffPolicyTrainer(x, cfg.epochs, ag.cycles, ag.rollouts_per_cycle, ag.batches, ag.test_rollouts,
+        spec = x.spec
+        return OffPolicyTrainer(x, spec.epochs, spec.cycles, spec.rollouts_per_cycle, spec.batches, spec.test_rollouts,
                                 logger, cfg.progress)
 
     def metadata(self, x) -> dict:
@@ -208,8 +208,7 @@ class EpochJob(Job):
         engine.epoch_log.write_csv(out / "epochs.csv")
         for chunk in (out / "ckpt").rglob("buffer_*.pt"):  # replay memory (GBs at paper scale): a finished job
             chunk.unlink()                                  # cannot be resumed, so it is not needed any more
-        ag = cfg.agent
-        measured = "test_success_rate" if ag.test_rollouts > 0 else "success_rate"
+        measured = "test_success_rate" if x.spec.test_rollouts > 0 else "success_rate"
         rates = engine.epoch_log.matrix(measured, x.runs, cfg.epochs)
         m = cfg.env.metrics
         summary = summarize_success(rates, x.series_labels, list(m.thresholds), m.asymptotic_window)

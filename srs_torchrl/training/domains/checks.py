@@ -34,14 +34,15 @@ class ShapingSpec:
         return None if cls is None else POTENTIAL_KINDS.get(cls.__name__)
 
 
-def shaping_spec(cfg) -> ShapingSpec | None:
-    """The shaping's spec of a config (None: no shaping)."""
+def shaping_spec(cfg, achiever: str | None = None) -> ShapingSpec | None:
+    """The shaping's spec of a config (None: no shaping); ``achiever``: the domain's own where its
+    env config names none (Fetch: ``box``)."""
     sh = cfg.shaping
     if sh.potential == "none":
         return None
     return ShapingSpec(potential=str(sh.potential), variant=str(sh.variant), eta=finite_rate("shaping.eta", sh.eta),
                        gamma=finite_rate("agent.gamma", cfg.agent.gamma), terminal_potential=str(sh.terminal_potential),
-                       achiever=str(cfg.env.achiever.kind))
+                       achiever=str(cfg.env.achiever.kind) if achiever is None else achiever)
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from srs_torchrl.agents.ddpg import BaselinesDDPGLoss, ObservationNormalizer, dd
 from srs_torchrl.shaping import BoxAchiever, SubgoalShaping, make_potential
 from srs_torchrl.shaping.box_subgoals import BoxSubgoals, paper_box_subgoal_file, random_box_subgoals, \
     read_box_subgoals
+from srs_torchrl.training.domains.fetch.spec import FETCH_OBS_DIMS, ddpg_spec
 from srs_torchrl.training.offpolicy import OffPolicyExperiment
 from srs_torchrl.training.replay import make_replay_buffer
 
@@ -31,8 +32,6 @@ __all__ = ["build_box_subgoals", "build_fetch_experiment", "clip_range", "descri
 
 log = logging.getLogger(__name__)
 
-#: Observation sizes of the single-goal tasks (the ``observation`` entry alone).
-FETCH_OBS_DIMS = {"FetchPickAndPlace-v4": 25, "FetchPush-v4": 25, "FetchSlide-v4": 25, "FetchReach-v4": 10}
 REWARD_RANGE = (-1.0, 0.0)  # -1 per step, 0 on success
 
 
@@ -82,90 +81,66 @@ def clip_range(gamma: float, potential, enabled: bool) -> tuple[float, float] | 
 
 
 def build_fetch_experiment(cfg: DictConfig) -> OffPolicyExperiment:
+    """The off-policy experiment of a Fetch config, its modules built from :func:`ddpg_spec` (checked first)."""
     from srs_torchrl.envs.fetch import fetch_task_seed, make_fetch_batch
 
-    ec, ag, sh = cfg.env, cfg.agent, cfg.shaping
-    if ag.name != "ddpg":
-        raise ValueError(f"env={ec.name!r} is learned by agent=ddpg, got agent.name={ag.name!r}")
-    if cfg.runs < 1 or ec.workers < 1 or ec.max_steps < 1:
-        raise ValueError(f"runs={cfg.runs}, env.workers={ec.workers} and env.max_steps={ec.max_steps} must be >= 1")
-    obs_dim = FETCH_OBS_DIMS.get(ec.gym_id)
-    shaped = sh.potential != "none"
-    if sh.name != "none" and not shaped:
-        raise ValueError(f"shaping={sh.name!r} has potential=none: set shaping.potential to counter, naive or learned")
-    box = None
-    if shaped:
-        if obs_dim is None:
-            raise ValueError(f"env.gym_id={ec.gym_id!r}: subgoals need a known observation size {FETCH_OBS_DIMS}")
-        box = build_box_subgoals(cfg, obs_dim)
-    learnings = cfg.runs if box is None else box.series.num_series
+    spec = ddpg_spec(cfg)
+    ec, sh = cfg.env, cfg.shaping
+    box = None if spec.shaping is None else build_box_subgoals(cfg, spec.obs_dim)
+    learnings = spec.runs if box is None else box.series.num_series
     labels = torch.full((learnings,), -1, dtype=torch.long) if box is None else box.series.labels.clone()
-    w = ec.workers
-    if ec.goal not in ("multi", "single"):
-        raise ValueError(f"env.goal={ec.goal!r}: expected multi or single")
-    multi = ec.goal == "multi"
-    if ag.her != "none" and not multi:
-        raise ValueError(f"agent.her={ag.her!r} relabels goals: it needs env.goal=multi (the single-goal task "
-                         f"does not observe its goal); use agent.her=none with env.goal=single")
+    w = spec.workers
     seeds = [fetch_task_seed(cfg.seed, r) for r in range(learnings)]
-    base = make_fetch_batch(ec.gym_id, seeds, w, max_steps=ec.max_steps, parallel=ec.parallel, seed=cfg.seed,
-                            fix_goal=ec.fix_goal, fix_object=ec.fix_object, device=cfg.device,
+    base = make_fetch_batch(spec.gym_id, seeds, w, max_steps=spec.max_steps, parallel=ec.parallel, seed=cfg.seed,
+                            fix_goal=ec.fix_goal, fix_object=ec.fix_object, device=spec.device,
                             mp_start_method=ec.mp_start_method, goal=ec.goal)
-    transforms = [StepCounter(max_steps=ec.max_steps)]
+    transforms = [StepCounter(max_steps=spec.max_steps)]
     reward_keys = ["reward"]
     shaping = potential = None
-    if shaped:
-        k = box.series.num_subgoals
-        if sh.potential not in ("counter", "naive", "learned"):
-            raise ValueError(f"shaping.potential={sh.potential!r}: expected none, counter, naive or learned")
+    if box is not None:
         # learned: one value table per learning, shared by its workers
-        potential = make_potential(sh.potential, sh.eta, num_subgoals=k, groups=learnings, lr=sh.learned_lr,
-                                   init=sh.learned_init)
+        potential = make_potential(spec.shaping.potential, spec.shaping.eta, num_subgoals=box.series.num_subgoals,
+                                   groups=learnings, lr=sh.learned_lr, init=sh.learned_init)
         per_env = box.repeat(w)
-        shaping = SubgoalShaping(per_env.series.to(cfg.device),
-                                 achiever=BoxAchiever(per_env.half_widths.to(cfg.device), indices=box.indices),
-                                 potential=potential, gamma=ag.gamma, terminal_potential=sh.terminal_potential)
+        shaping = SubgoalShaping(per_env.series.to(spec.device),
+                                 achiever=BoxAchiever(per_env.half_widths.to(spec.device), indices=box.indices),
+                                 potential=potential, gamma=spec.shaping.gamma,
+                                 terminal_potential=spec.shaping.terminal_potential)
         transforms.append(shaping)
         reward_keys.append("env_reward")
     transforms.append(RewardSum(in_keys=reward_keys))
     env = TransformedEnv(base, Compose(*transforms))
-    obs_spec = env.observation_spec["observation"]
-    dim = obs_spec.shape[-1]
-    if obs_dim is not None and dim != obs_dim:
-        raise ValueError(f"{ec.gym_id} observation has {dim} dims, expected {obs_dim}")
-    obs_keys = ("observation", "desired_goal") if multi else ("observation",)
-    if multi:
+    dim = env.observation_spec["observation"].shape[-1]
+    if spec.obs_dim is not None and dim != spec.obs_dim:
+        raise ValueError(f"{spec.gym_id} observation has {dim} dims, expected {spec.obs_dim}")
+    obs_keys = ("observation", "desired_goal") if spec.multi_goal else ("observation",)
+    if spec.multi_goal:
         dim += env.observation_spec["desired_goal"].shape[-1]
     action_dim = env.action_spec.shape[-1]
-    hidden = [int(ag.hidden)] * int(ag.layers)
-    actor = ddpg_actor(learnings, dim, action_dim, hidden, ag.max_u).to(cfg.device)
-    critic = ddpg_critic(learnings, dim, action_dim, hidden, ag.max_u).to(cfg.device)
-    normalizer = ObservationNormalizer(learnings, dim, ag.norm_eps, ag.norm_clip, ag.clip_obs).to(cfg.device)
-    explore, _ = exploration_policy(normalizer, actor, env.action_spec, ag.noise_eps, ag.random_eps, ag.max_u,
+    hidden = list(spec.hidden)
+    actor = ddpg_actor(learnings, dim, action_dim, hidden, spec.max_u).to(spec.device)
+    critic = ddpg_critic(learnings, dim, action_dim, hidden, spec.max_u).to(spec.device)
+    normalizer = ObservationNormalizer(learnings, dim, spec.norm_eps, spec.norm_clip, spec.clip_obs).to(spec.device)
+    explore, _ = exploration_policy(normalizer, actor, env.action_spec, spec.noise_eps, spec.random_eps, spec.max_u,
                                     obs_keys=obs_keys)
-    loss = BaselinesDDPGLoss(actor, critic, action_l2=ag.action_l2, max_u=ag.max_u,
-                             clip_range=clip_range(ag.gamma, potential, ag.clip_return))
-    loss.make_value_estimator(ValueEstimators.TD0, gamma=ag.gamma)
-    for key in ("actor_lr", "critic_lr"):
-        if not float(ag[key]) > 0:
-            raise ValueError(f"agent.{key}={ag[key]} must be > 0")
-    if not 0.0 <= ag.polyak < 1.0:
-        raise ValueError(f"agent.polyak={ag.polyak} must be in [0, 1)")
-    actor_opt = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=ag.actor_lr)
-    critic_opt = torch.optim.Adam(loss.value_network_params.values(True, True), lr=ag.critic_lr)
-    updater = SoftUpdate(loss, eps=ag.polyak)
-    if ag.her == "none":
-        buffer = make_replay_buffer(ag.buffer_size, ag.batch_size)
+    loss = BaselinesDDPGLoss(actor, critic, action_l2=spec.action_l2, max_u=spec.max_u,
+                             clip_range=clip_range(spec.gamma, potential, spec.clip_return))
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=spec.gamma)
+    actor_opt = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=spec.actor_lr)
+    critic_opt = torch.optim.Adam(loss.value_network_params.values(True, True), lr=spec.critic_lr)
+    updater = SoftUpdate(loss, eps=spec.polyak)
+    if spec.her == "none":
+        buffer = make_replay_buffer(spec.buffer_size, spec.batch_size)
     else:
         from srs_torchrl.envs.fetch import FetchRewardFn
         from srs_torchrl.training.hindsight import HindsightReplay
 
-        buffer = HindsightReplay(learnings, ag.buffer_size, ag.batch_size, ag.her, ag.replay_k,
-                                 FetchRewardFn(ec.gym_id), episode_steps=ec.max_steps)
-    return OffPolicyExperiment(env, learnings, w, ec.max_steps, explore, normalizer, loss, actor_opt, critic_opt,
+        buffer = HindsightReplay(learnings, spec.buffer_size, spec.batch_size, spec.her, spec.replay_k,
+                                 FetchRewardFn(spec.gym_id), episode_steps=spec.max_steps)
+    return OffPolicyExperiment(env, learnings, w, spec.max_steps, explore, normalizer, loss, actor_opt, critic_opt,
                                updater, buffer, labels, None if box is None else box.series, shaping,
                                None if box is None else describe_box_subgoals(box, seeds), obs_keys=obs_keys,
-                               reseed=cfg.seed if multi else None)
+                               reseed=cfg.seed if spec.multi_goal else None, spec=spec)
 
 
 def describe_box_subgoals(box: BoxSubgoals, task_seeds: list[int]) -> dict:
