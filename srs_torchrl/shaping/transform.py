@@ -14,8 +14,8 @@ from srs_torchrl.shaping.potentials import CounterPotential, Potential
 from srs_torchrl.shaping.series import SubgoalSeries
 from srs_torchrl.jit import njit
 
-__all__ = ["SubgoalShaping", "TERMINAL_POTENTIALS", "advance_subgoals", "advance_one", "may_count_one", "lookup_step_one",
-           "shaping_term", "shaping_term_one"]
+__all__ = ["SubgoalShaping", "TERMINAL_POTENTIALS", "advance_subgoals", "advance_one", "initial_subgoal_state",
+           "may_count_one", "lookup_step_one", "shaping_term", "shaping_term_one", "subgoal_step"]
 
 #: ``zero``: Phi(terminal) = 0 (Grzes 2017; policy invariant in episodic tasks).
 #: ``authors``: never zeroed, as in the paper authors' code.
@@ -91,6 +91,75 @@ def shaping_term(phi: torch.Tensor, phi_next: torch.Tensor, terminated: torch.Te
     if terminal_potential == "zero":
         phi_next = torch.where(terminated, torch.zeros_like(phi_next), phi_next)
     return gamma * phi_next - phi
+
+
+def initial_subgoal_state(hits: torch.Tensor, successors: torch.Tensor, requires: torch.Tensor | None,
+                          potential: Potential):
+    """Node, count and ``Phi`` of the history ``h0 = [s0]`` of a reset, flat ``[n]``.
+
+    The bookkeeping advances once from the empty history (node and count 0) with the hits of
+    the reset observation, so at most one subgoal counts at a reset, as on a step; ``Phi`` is
+    the potential of the result. :meth:`SubgoalShaping.initial_state` and the Gymnasium
+    wrapper (``srs_torchrl.gym.SubgoalShapingWrapper``) both call this.
+
+    Args:
+        hits: ``[n, K]`` bool, which (real) subgoals the reset observation achieves.
+        successors, requires: the series' graph (:func:`advance_subgoals`).
+        potential: the :class:`Potential`.
+
+    Examples:
+        >>> succ = SubgoalSeries.ordered([[0, 1]]).successors
+        >>> initial_subgoal_state(torch.tensor([[True, False], [False, False]]), succ, None, CounterPotential(0.5))
+        (tensor([1, 0]), tensor([1, 0]), tensor([0.5000, 0.0000]))
+    """
+    zeros = torch.zeros(hits.shape[0], dtype=torch.long, device=hits.device)
+    node, count, on_subgoal = advance_subgoals(hits, zeros, zeros, successors, requires)
+    phi = potential(count, node, on_subgoal, count != 0).reshape(count.shape).to(torch.float32)
+    return node, count, phi
+
+
+def subgoal_step(hits: torch.Tensor, node: torch.Tensor, count: torch.Tensor, phi: torch.Tensor,
+                 reward: torch.Tensor, terminated: torch.Tensor, done: torch.Tensor, successors: torch.Tensor,
+                 requires: torch.Tensor | None, potential: Potential, gamma: float, terminal_potential: str = "zero"):
+    """One env step of subgoal shaping on flat ``[n]`` tensors: the bookkeeping, ``Phi'`` and the term.
+
+    The rule of :meth:`SubgoalShaping._step` (which calls this, as does the Gymnasium wrapper
+    ``srs_torchrl.gym.SubgoalShapingWrapper``): :func:`advance_subgoals` on the hits of the
+    next observation, the potential of the new history, then ``gamma * Phi(h') - Phi(h)`` by
+    :func:`shaping_term` (``Phi(h') = 0`` at a termination under ``"zero"``; a truncation keeps
+    it), or the potential's :meth:`~Potential.bonus` for a bonus that is not potential based.
+    A learned potential then observes the env reward of the step (``done`` closes its segment).
+
+    Args:
+        hits: ``[n, K]`` bool, which (real) subgoals the next observation achieves.
+        node, count, phi: ``[n]`` the abstract state, the count and ``Phi`` before the step.
+        reward: ``[n]`` the env's own reward of the step (a learned potential's input).
+        terminated, done: ``[n]`` bool; a truncation is done but not terminated.
+        successors, requires: the series' graph (:func:`advance_subgoals`).
+        potential: the :class:`Potential`.
+        gamma: the learner's discount factor.
+        terminal_potential: ``"zero"`` or ``"authors"`` (:data:`TERMINAL_POTENTIALS`).
+
+    Returns:
+        ``(new_node, new_count, phi_next, term)``, each ``[n]``; the shaped reward is
+        ``reward + term``.
+
+    Examples:
+        >>> succ = SubgoalSeries.ordered([[25, 62]]).successors
+        >>> f = torch.tensor([False])
+        >>> subgoal_step(torch.tensor([[True, False]]), torch.tensor([0]), torch.tensor([0]), torch.tensor([0.0]),
+        ...              torch.tensor([0.0]), f, f, succ, None, CounterPotential(1.0), gamma=0.9)
+        (tensor([1]), tensor([1]), tensor([1.]), tensor([0.9000]))
+    """
+    new_node, new_count, on_subgoal = advance_subgoals(hits, node, count, successors, requires)
+    phi_next = potential(new_count, new_node, on_subgoal, new_count != count).reshape(new_count.shape)
+    if potential.potential_based:
+        term = shaping_term(phi, phi_next, terminated, gamma, terminal_potential)
+    else:  # a bonus that is not a potential difference (NaiveEntryBonus): no invariance
+        term = potential.bonus(phi, phi_next)
+    if not potential.stationary:  # a learned potential trains on the env reward of every step
+        potential.observe(reward, node, new_node, terminated, done, gamma)
+    return new_node, new_count, phi_next, term
 
 
 @njit
@@ -258,11 +327,14 @@ class SubgoalShaping(Transform):
             )
         return value.reshape(n, -1)
 
+    def _hits(self, obs: torch.Tensor, batch: torch.Size) -> torch.Tensor:
+        """``[n, K]`` which (real) subgoals ``obs`` achieves."""
+        return self.achiever(self._flat(obs, batch), self.centres) & self.valid
+
     def _advance(self, obs: torch.Tensor, node: torch.Tensor, count: torch.Tensor, batch: torch.Size):
         """New node, count and on-subgoal flag after observing ``obs``; all flat ``[n]``."""
-        flat_obs = self._flat(obs, batch)
-        hits = self.achiever(flat_obs, self.centres) & self.valid  # [n, K]
-        return advance_subgoals(hits, node.reshape(-1), count.reshape(-1), self.successors, self.requires)
+        return advance_subgoals(self._hits(obs, batch), node.reshape(-1), count.reshape(-1), self.successors,
+                                self.requires)
 
     def lookup_tables(self, observations: torch.Tensor, batch: torch.Size) -> dict[str, torch.Tensor]:
         """The shaping rule of every env as lookup tables over a finite set of observations.
@@ -330,11 +402,9 @@ class SubgoalShaping(Transform):
             ([1, 0], [1, 0], [0.5, 0.0])
         """
         shape = self._state_shape(batch)
-        zeros = torch.zeros(batch.numel(), dtype=torch.long, device=obs.device)
-        node, count, on_subgoal = self._advance(obs, zeros, zeros, batch)
-        node, count, on_subgoal = node.reshape(shape), count.reshape(shape), on_subgoal.reshape(shape)
-        phi = self.potential(count, node, on_subgoal, count != 0).reshape(shape).to(torch.float32)
-        return node, count, phi
+        node, count, phi = initial_subgoal_state(self._hits(obs, batch), self.successors, self.requires,
+                                                 self.potential)
+        return node.reshape(shape), count.reshape(shape), phi.reshape(shape)
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         shape = self._state_shape(tensordict_reset.batch_size)
@@ -362,19 +432,15 @@ class SubgoalShaping(Transform):
         node = tensordict.get(self.node_key)
         count = tensordict.get(self.count_key)
         phi = tensordict.get(self.potential_key)
-        new_node, new_count, on_subgoal = self._advance(next_tensordict.get(self.in_key), node, count, batch)
-        new_node, new_count, on_subgoal = new_node.reshape(shape), new_count.reshape(shape), on_subgoal.reshape(shape)
-        phi_next = self.potential(new_count, new_node, on_subgoal, new_count != count.reshape(shape)).reshape(shape)
-        terminated = next_tensordict.get(self.terminated_key).reshape(shape)
+        terminated = next_tensordict.get(self.terminated_key)
+        done = next_tensordict.get(self.done_key, default=terminated)
         reward = next_tensordict.get(self.reward_key)
-        if self.potential.potential_based:
-            shaping = shaping_term(phi.reshape(shape), phi_next, terminated, self.gamma,
-                                   self.terminal_potential).reshape(reward.shape)
-        else:  # a bonus that is not a potential difference (NaiveEntryBonus): no invariance
-            shaping = self.potential.bonus(phi.reshape(shape), phi_next).reshape(reward.shape)
-        if not self.potential.stationary:  # a learned potential trains on the env reward of every step
-            done = next_tensordict.get(self.done_key, default=terminated).reshape(shape)
-            self.potential.observe(reward.reshape(shape), node.reshape(shape), new_node, terminated, done, self.gamma)
+        new_node, new_count, phi_next, shaping = subgoal_step(
+            self._hits(next_tensordict.get(self.in_key), batch), node.reshape(-1), count.reshape(-1), phi.reshape(-1),
+            reward.reshape(-1), terminated.reshape(-1), done.reshape(-1), self.successors, self.requires,
+            self.potential, self.gamma, self.terminal_potential)
+        new_node, new_count, phi_next = new_node.reshape(shape), new_count.reshape(shape), phi_next.reshape(shape)
+        shaping = shaping.reshape(reward.shape)
         next_tensordict.set(self.env_reward_key, reward)
         next_tensordict.set(self.reward_key, reward + shaping.to(reward.dtype))
         next_tensordict.set(self.count_key, new_count)
