@@ -9,7 +9,8 @@ from torch import nn
 
 from srs_torchrl.jit import njit
 
-__all__ = ["Achiever", "ExactAchiever", "RadiusAchiever", "BoxAchiever", "make_achiever", "radius_hit_one"]
+__all__ = ["Achiever", "ExactAchiever", "RadiusAchiever", "BoxAchiever", "FlagAchiever", "RegionAchiever",
+           "REGION_KINDS", "make_achiever", "radius_hit_one"]
 
 
 class Achiever(nn.Module):
@@ -116,6 +117,112 @@ class BoxAchiever(Achiever):
     def forward(self, obs: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
         x = self.select(obs).to(centres.dtype).unsqueeze(-2)
         return ((x - centres).abs() <= self.half_widths.to(centres.dtype)).all(-1)
+
+
+#: The kinds of :class:`RegionAchiever`, in the order of their codes.
+REGION_KINDS = ("exact", "box", "radius")
+
+
+class RegionAchiever(Achiever):
+    """One rule per subgoal: ``exact`` (equal), ``box`` (``low <= x <= high``) or ``radius``.
+
+    The achiever of a subgoal file (:mod:`srs_torchrl.shaping.subgoal_file`), whose subgoals
+    may be of different kinds and constrain different observation dims. ``indices`` is the
+    union of the dims of all subgoals (the centres' ``d`` dims), and per subgoal:
+
+    - ``kind`` ``[S, K]`` long, an index into :data:`REGION_KINDS`;
+    - ``mask`` ``[S, K, d]`` bool, the dims the subgoal constrains (the others are ignored);
+    - ``low``, ``high`` ``[S, K, d]`` the bounds of a box (inclusive, compared as given, so a
+      value on the edge counts on both sides of the comparison);
+    - ``radius`` ``[S, K]`` the radius of a ``radius`` subgoal (strictly within, as
+      :class:`RadiusAchiever`), Euclidean over its masked dims.
+
+    An exact or radius subgoal compares the observation with the series' centre; a box
+    ignores the centre (the file puts the box's middle there, for display and spec checks).
+    ``S`` is 1 (shared by all envs) or the number of envs.
+
+    Examples:
+        >>> kind = torch.tensor([[1, 2, 0]])  # box, radius, exact
+        >>> mask = torch.tensor([[[True, False], [True, True], [False, True]]])
+        >>> low = torch.tensor([[[-1.0, 0.0], [0.0, 0.0], [0.0, 0.0]]]); high = low + 0.5
+        >>> a = RegionAchiever(kind, mask, low, high, torch.tensor([[1.0, 0.1, 1.0]]), indices=[0, 1])
+        >>> centres = torch.tensor([[[-0.75, 0.0], [0.5, 0.5], [0.0, 3.0]]])
+        >>> a(torch.tensor([[-0.5, 3.0], [0.55, 0.5]]), centres)
+        tensor([[ True, False,  True],
+                [False,  True, False]])
+    """
+
+    def __init__(self, kind: torch.Tensor, mask: torch.Tensor, low: torch.Tensor, high: torch.Tensor,
+                 radius: torch.Tensor, indices: Sequence[int] | None = None):
+        super().__init__(indices)
+        kind, mask = torch.as_tensor(kind, dtype=torch.long), torch.as_tensor(mask, dtype=torch.bool)
+        low, high = torch.as_tensor(low, dtype=torch.float32), torch.as_tensor(high, dtype=torch.float32)
+        radius = torch.as_tensor(radius, dtype=torch.float32)
+        if kind.ndim != 2 or mask.ndim != 3 or mask.shape[:2] != kind.shape:
+            raise ValueError(f"kind must be [S, K] and mask [S, K, d], got {tuple(kind.shape)} and {tuple(mask.shape)}")
+        if low.shape != mask.shape or high.shape != mask.shape or radius.shape != kind.shape:
+            raise ValueError(f"low and high must be {tuple(mask.shape)} and radius {tuple(kind.shape)}, got "
+                             f"{tuple(low.shape)}, {tuple(high.shape)} and {tuple(radius.shape)}")
+        if ((kind < 0) | (kind >= len(REGION_KINDS))).any():
+            raise ValueError(f"kind codes must index {REGION_KINDS}")
+        if (high < low)[mask & (kind == 1).unsqueeze(-1)].any():
+            raise ValueError("a box has high < low")
+        if (~(radius > 0))[kind == 2].any():
+            raise ValueError("a radius subgoal needs a radius > 0")
+        for name, value in (("kind", kind), ("mask", mask), ("low", low), ("high", high), ("radius", radius)):
+            self.register_buffer(name, value)
+
+    def rows(self, index: torch.Tensor) -> RegionAchiever:
+        if self.kind.shape[0] == 1:
+            return self
+        return RegionAchiever(self.kind[index], self.mask[index], self.low[index], self.high[index],
+                              self.radius[index], self.indices)
+
+    def forward(self, obs: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
+        x = self.select(obs).to(centres.dtype).unsqueeze(-2)  # [N, 1, d]
+        free = ~self.mask  # dims a subgoal does not constrain pass every test
+        exact = ((x == centres) | free).all(-1)
+        box = (((x >= self.low.to(centres.dtype)) & (x <= self.high.to(centres.dtype))) | free).all(-1)
+        dist2 = torch.where(self.mask, (x - centres) ** 2, torch.zeros((), dtype=centres.dtype)).sum(-1)
+        near = dist2 < self.radius.to(centres.dtype) ** 2
+        return torch.where(self.kind == 0, exact, torch.where(self.kind == 1, box, near))
+
+
+class FlagAchiever(Achiever):
+    """Subgoal ``k`` is achieved when the flag its centre names is set: ``obs[..., centres[k]]``.
+
+    The observation is a ``[N, F]`` vector of named predicates' values (the
+    ``info["subgoal_flags"]`` of :class:`srs_torchrl.gym.SubgoalPredicates`, read into the
+    tensordict by TorchRL's info dict reader); a subgoal's one-dim centre is the index of its
+    flag, so series of different orders (or random ones, RSRS) share one flag vector.
+
+    Args:
+        num_flags: ``F``, the length of the flag vector (checked against the env's spec).
+
+    Examples:
+        >>> a = FlagAchiever(3)
+        >>> flags = torch.tensor([[True, False, False], [True, True, False]])
+        >>> a(flags, torch.tensor([[[1.0], [0.0]]]))  # subgoal 0 is flag 1, subgoal 1 is flag 0
+        tensor([[False,  True],
+                [ True,  True]])
+    """
+
+    def __init__(self, num_flags: int):
+        super().__init__(None)
+        if int(num_flags) < 1:
+            raise ValueError(f"num_flags={num_flags} must be >= 1")
+        self.num_flags = int(num_flags)
+
+    def state_dim(self, obs_dim: int) -> int:
+        if obs_dim != self.num_flags:
+            raise ValueError(f"the flag entry has {obs_dim} values but the subgoals name {self.num_flags} flags")
+        return 1
+
+    def forward(self, obs: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
+        flags = obs.reshape(obs.shape[0], -1).bool()
+        # An index past the flags makes gather raise; the subgoal file checks them when it loads.
+        which = centres[..., 0].long().expand(flags.shape[0], centres.shape[1])  # [N, K]
+        return flags.gather(-1, which)
 
 
 def make_achiever(kind: str, radius=None, half_widths=None, indices=None) -> Achiever:
