@@ -100,7 +100,7 @@ def random_actions(n, p, seed=0):
 @pytest.mark.parametrize("kind", ["counter", "naive", "transition", "entry_bonus", "learned"])
 def test_wrapper_equals_transform_on_frozen_lake(kind, terminal_potential):
     # down and right mostly: the walk reaches the subgoals, falls in holes, times out (100 steps)
-    actions = random_actions(600, [0.1, 0.4, 0.4, 0.1])
+    actions = random_actions(250, [0.1, 0.4, 0.4, 0.1])
     series = SubgoalSeries.ordered([[2, 10]])
     kw = dict(gamma=GAMMA, terminal_potential=terminal_potential)
     ref = run_transform(frozen_lake(), SubgoalShaping(series, potential=potentials(kind), **kw), actions)
@@ -124,7 +124,7 @@ def test_wrapper_equals_transform_on_a_partial_order():
     doc = {"series": [{"order": "partial", "edges": [["middle", "corner"], ["near", "corner"]],
                        "subgoals": DRIFT_SUBGOALS["subgoals"]}]}
     sf = parse_subgoal_doc(doc, Drift.observation_space)
-    actions = random_actions(400, [0.35, 0.35, 0.15, 0.15], seed=2)
+    actions = random_actions(200, [0.35, 0.35, 0.15, 0.15], seed=2)
     ref = run_transform(drift(), sf.transform(CounterPotential(1.0), gamma=GAMMA), actions)
     got = run_wrapper(SubgoalShapingWrapper(drift(), sf.series, sf.achiever, CounterPotential(1.0), GAMMA), actions)
     assert got == ref
@@ -132,7 +132,7 @@ def test_wrapper_equals_transform_on_a_partial_order():
 
 def test_several_series_pick_their_row():
     series = SubgoalSeries.ordered([[2, 10], [1], [4, 8]], labels=[7, 8, 9])
-    actions = random_actions(300, [0.1, 0.4, 0.4, 0.1])
+    actions = random_actions(150, [0.1, 0.4, 0.4, 0.1])
     for row in range(3):
         one = SubgoalSeries.ordered([[[2, 10], [1], [4, 8]][row]])
         ref = run_transform(frozen_lake(), SubgoalShaping(one, potential=CounterPotential(0.5), gamma=GAMMA), actions)

@@ -86,7 +86,7 @@ def test_a_wrong_entry_names_it_and_the_reason(entry, match):
 @pytest.mark.parametrize("entry, match", [
     (box(indices=(2,)), r"indices \[2\] are outside the observation's 2 dims: wrong dims"),
     (box(low=(-1.5,)), r"the box \[-1.5, -0.5\] on index 0 is outside the observation space's \[-1.2, 0.6\]"),
-    (box(indices=(1,), low=(0.0,), high=(0.1,)), r"on index 1 is outside the observation space's \[-0.07, 0.07\]"),
+    (box(indices=(1,), low=(0.0,), high=(0.1,)), r"the box \[0, 0.1\] on index 1 is outside the observation space's \[-0.07, 0.07\]"),
     ({"kind": "radius", "indices": [0, 1], "centre": [0.0, 0.5], "radius": 0.1},
      r"0.5 on index 1 is outside the observation space's \[-0.07, 0.07\]"),
     ({"kind": "exact", "indices": [0], "value": 0.7}, r"0.7 on index 0 is outside"),
@@ -110,7 +110,7 @@ def test_the_observation_entry_of_a_dict_space():
     sf = parse([box()], space, observation="observation")
     assert sf.in_key == "observation"
     with pytest.raises(SubgoalFileError, match=r"observation='obs' is not an entry of the observation space: "
-                                               r"\['observation', 'goal'\]"):
+                                               r"\['goal', 'observation'\]"):
         parse([box()], space, observation="obs")
     with pytest.raises(SubgoalFileError, match="name an entry with 'observation:', or use predicates"):
         parse([box()], space)
@@ -173,10 +173,19 @@ def test_regions_of_every_kind_and_their_hits(tmp_path):
     assert sf.series.labels.tolist() == [3, 5] and sf.series.lengths.tolist() == [3, 1]
     assert sf.names == [["left", "fast", "top"], ["only"]]
     # an unconstrained dim's centre is the middle of the space (0 for both here), never compared
-    assert sf.series.centres[0].tolist() == pytest.approx([[-1.05, 0.0], [0.0, 0.05], [-0.3, 0.0]])
+    assert sf.series.centres[0].flatten().tolist() == pytest.approx([-1.05, 0.0, 0.0, 0.05, -0.3, 0.0])
     obs = torch.tensor([[-1.0, 0.03], [0.05, 0.06], [0.2, 0.0], [-0.9, -0.07]])
-    hits = sf.achiever(obs, sf.series.centres[:1]) & sf.series.valid[:1]
+    hits = sf.achiever.rows(torch.tensor([0]))(obs, sf.series.centres[:1]) & sf.series.valid[:1]
     assert hits.tolist() == [[True, False, False], [False, True, False], [False, False, True], [True, False, False]]
+
+
+def test_repeat_gives_each_run_its_series_and_its_achiever_row():
+    doc = {"series": [{"subgoals": [box("a")]},
+                      {"label": 1, "subgoals": [{"kind": "radius", "indices": [0], "centre": [0.0], "radius": 0.1}]}]}
+    sf = parse_subgoal_doc(doc).repeat(3)
+    assert sf.series.labels.tolist() == [0, 0, 0, 1, 1, 1] and sf.achiever.kind[:, 0].tolist() == [1, 1, 1, 2, 2, 2]
+    obs = torch.tensor([[-0.75]] * 3 + [[0.05]] * 3)
+    assert sf.achiever(obs, sf.series.centres)[:, 0].tolist() == [True] * 6
 
 
 def test_yaml_and_json_give_the_same_series(tmp_path):

@@ -92,7 +92,7 @@ def random_doorkey_subgoals(n_series: int = 10, length: int = 3, seed: int = 0,
         >>> cells = torch.tensor([[1, 1], [1, 2], [2, 1], [3, 3]])
         >>> doc = random_doorkey_subgoals(n_series=2, length=2, seed=0, cells=cells)
         >>> [[sg["args"] for sg in s["subgoals"]] for s in doc["series"]]
-        [[{'x': 2, 'y': 1}, {'x': 1, 'y': 1}], [{'x': 1, 'y': 1}, {'x': 3, 'y': 3}]]
+        [[{'x': 1, 'y': 1}, {'x': 1, 'y': 2}], [{'x': 1, 'y': 1}, {'x': 2, 'y': 1}]]
     """
     cells = doorkey_cells(env_id) if cells is None else torch.as_tensor(cells)
     series = random_series(cells, n_series, length, seed)

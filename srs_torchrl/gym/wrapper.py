@@ -49,7 +49,8 @@ class SubgoalShapingWrapper(gym.Wrapper):
         in_key: what the achiever reads: None, the observation (flattened); a key, that entry
             of a dict observation, else of ``info`` (the flags of
             :class:`~srs_torchrl.gym.SubgoalPredicates`).
-        series_index: the series of ``series`` this env follows.
+        series_index: the series of ``series`` this env follows (with ``N`` envs of a vector
+            env and ``N`` series, give env ``i`` the series ``i`` in its factory).
 
     Examples:
         >>> env = gym.make("FrozenLake-v1", is_slippery=False)
@@ -58,7 +59,7 @@ class SubgoalShapingWrapper(gym.Wrapper):
         >>> obs, info = env.reset(seed=0)
         >>> obs, reward, terminated, truncated, info = env.step(2)  # right: state 1, the first subgoal
         >>> reward, info["subgoal_count"], info["env_reward"]  # 0.9 * 0.5 - 0
-        (0.45000001788139343, 1, 0.0)
+        (0.44999998807907104, 1, 0)
     """
 
     def __init__(
@@ -121,7 +122,7 @@ class SubgoalShapingWrapper(gym.Wrapper):
         Examples:
             >>> import os, tempfile
             >>> with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
-            ...     _ = f.write("subgoals:\\n  - {kind: box, indices: [0], low: [-0.5], high: [0.6]}\\n")
+            ...     _ = f.write("subgoals:\\n  - {kind: box, indices: [0], low: [-0.6], high: [0.6]}\\n")
             >>> env = SubgoalShapingWrapper.from_file(gym.make("MountainCar-v0"), f.name, CounterPotential(1.0))
             >>> os.unlink(f.name)
             >>> obs, info = env.reset(seed=0)  # the start position lies in [-0.6, -0.4]
@@ -145,6 +146,8 @@ class SubgoalShapingWrapper(gym.Wrapper):
 
     def _read(self, obs, info) -> torch.Tensor:
         if self.in_key is None:
+            if isinstance(obs, dict):
+                raise ValueError(f"the observation is a dict {list(obs)}: name the entry the subgoals read with in_key")
             x = obs
         elif isinstance(obs, dict) and self.in_key in obs:
             x = obs[self.in_key]

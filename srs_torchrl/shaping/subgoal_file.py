@@ -151,6 +151,13 @@ class SubgoalFile:
         """True when the subgoals are predicates (the env needs :class:`srs_torchrl.gym.SubgoalPredicates`)."""
         return bool(self.predicates)
 
+    def repeat(self, times: int) -> SubgoalFile:
+        """Each series ``times`` times in a row, with its achiever row (as :meth:`SubgoalSeries.repeat`):
+        ``runs`` independent runs per series in one batched env."""
+        index = torch.arange(self.series.num_series).repeat_interleave(int(times))
+        return SubgoalFile(self.series.repeat(times), self.achiever.rows(index), self.in_key, self.predicates,
+                           [n for n in self.names for _ in range(times)], self.source)
+
     @property
     def tensordict_key(self) -> str:
         """The entry a :class:`SubgoalShaping` over a TorchRL ``GymEnv`` reads (``in_key``)."""
@@ -176,15 +183,18 @@ class SubgoalFile:
 
         return SubgoalPredicates(env, self.predicates, info_key=self.in_key)
 
-    def info_reader(self):
-        """TorchRL's ``default_info_dict_reader`` for the flags, with their spec (no dummy rollout)."""
+    def info_reader(self, batch_size: tuple[int, ...] = ()):
+        """TorchRL's ``default_info_dict_reader`` for the flags, with their spec (no dummy rollout).
+
+        ``batch_size``: the env's batch (a vectorised Gymnasium env's ``(num_envs,)``).
+        """
         if not self.predicates:
             raise ValueError(f"{self.source}: the subgoals are observation regions; there are no flags to read")
         from torchrl.data import Unbounded
         from torchrl.envs import default_info_dict_reader
 
-        return default_info_dict_reader([self.in_key],
-                                        spec=[Unbounded(shape=(len(self.predicates),), dtype=torch.bool)])
+        shape = (*batch_size, len(self.predicates))
+        return default_info_dict_reader([self.in_key], spec=[Unbounded(shape=shape, dtype=torch.bool)])
 
 
 # -- reading -----------------------------------------------------------------------------------
