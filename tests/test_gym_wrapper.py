@@ -225,3 +225,23 @@ def test_the_readme_sb3_snippet_runs(capsys):
     code = re.search(r"<!-- snippet: gym-wrapper.*?-->\s*```python\n(.*?)```", text, re.S).group(1)
     exec(compile(code, "README.md", "exec"), {})
     assert capsys.readouterr().out.strip()
+
+
+def test_subgoal_predicates_refuse_bad_input_and_fill_info():
+    from srs_torchrl.gym import SubgoalPredicates
+
+    with pytest.raises(ValueError, match="no predicates given"):
+        SubgoalPredicates(frozen_lake(), [])
+    with pytest.raises(ValueError, match=r"predicates \[1\] are not callable"):
+        SubgoalPredicates(frozen_lake(), [lambda e, o, i: True, "has_key"])
+    env = SubgoalPredicates(frozen_lake(), [lambda e, o, i: o == 1, lambda e, o, i: o == 2], info_key="flags")
+    _, info = env.reset(seed=0)
+    assert info["flags"].tolist() == [False, False]
+    _, _, _, _, info = env.step(RIGHT)
+    assert info["flags"].tolist() == [True, False]
+    # flags of the wrong length for the file's subgoals: refused at the first reset
+    doc = {"subgoals": [{"kind": "predicate", "predicate": "srs_torchrl.envs.minigrid_predicates:agent_at",
+                         "args": {"x": x, "y": 1}} for x in (1, 2, 3)]}
+    sf = parse_subgoal_doc(doc)
+    with pytest.raises(ValueError, match="the flag entry has 2 values but the subgoals name 3 flags"):
+        SubgoalShapingWrapper(env, sf.series, sf.achiever, in_key="flags").reset(seed=0)
