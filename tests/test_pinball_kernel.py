@@ -214,7 +214,11 @@ def test_the_nan_stop_names_the_run_before_its_update_and_keeps_the_last_checkpo
         return iterate()
 
     engine._iterate = poisoned
-    with pytest.raises(NonFiniteError, match=r"non-finite td_error \(nan\) at step \d+ of run 4; the last good"):
+    # Non-finite weights are named as what an update left (the last step before the block: the
+    # Collector engine checks the weights after each update), not as the TD error they then cause.
+    k = nk.block_steps(10)
+    with pytest.raises(NonFiniteError, match=rf"non-finite learner parameter after the update \(nan\) at step {2 * k} "
+                                             r"of run 4; the last good"):
         engine.run(checkpointer)
     assert torch.equal(engine.theta.detach()[4], before["theta"])  # its update was not applied
     assert checkpointer.load()["stats"]["iterations"] == 2 * nk.block_steps(10)  # batched steps of two blocks
