@@ -143,6 +143,12 @@ class DDPGConfig:
     test_rollouts: int = 10  # 'n_test_rollouts': greedy episodes of every env worker per epoch
     her: str = "none"  # 'replay_strategy': future | final | episode | none (HERReplayBuffer; needs env.goal=multi)
     replay_k: int = 4  # 'replay_k': relabelled share of a batch 1 - 1 / (1 + k) (k = 4: 0.8)
+    # her: how a batch is drawn: index (episode and time indices, only the goal sources' achieved goals
+    # gathered: training/her_sampler.py) | torchrl (one torchrl HERReplayBuffer per run: hindsight.py)
+    her_sampler: str = "index"
+    # her: the normaliser's goals: relabelled (Baselines' store_episode: a hindsight sample of the
+    # episodes just stored) | stored (the episodes' own desired goals)
+    norm_goals: str = "relabelled"
 
 
 @dataclass

@@ -26,3 +26,5 @@ cycles: 50              # 'n_cycles' per epoch
 rollouts_per_cycle: 2   # 'rollout_batch_size': episodes of every env worker per cycle
 batches: 40             # 'n_batches': gradient steps per cycle
 test_rollouts: 10       # 'n_test_rollouts': greedy test episodes of every env worker per epoch
+her_sampler: index      # her: index (draws episode/time indices, gathers only what a batch needs) | torchrl (HERReplayBuffer per run)
+norm_goals: relabelled  # her: the normaliser sees relabelled goals, as Baselines' store_episode | stored

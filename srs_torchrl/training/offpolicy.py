@@ -18,10 +18,11 @@ learning (``Potential.stationary`` False: the learned one) has its shaping recom
 time from the stored abstract states: ``r = r_env + gamma * Phi(z') - Phi(z)``.
 
 With hindsight replay (``agent.her``, a goal-conditioned env: the networks see
-``[observation, desired_goal]``) the buffer is a :class:`~srs_torchrl.training.hindsight.HindsightReplay`
-(one torchrl ``HERReplayBuffer`` per run): the env reward of a relabelled transition is the env's
-``compute_reward`` on the new goal, its stored shaping term ``F = r - r_env`` is kept (a learned
-potential recomputes it from the stored abstract states, as above), and ``r = r_env + F``.
+``[observation, desired_goal]``) the buffer is a ``her_sampler.HindsightReplayBuffer`` (or, with
+``agent.her_sampler=torchrl``, a ``hindsight.HindsightReplay``: a ``HERReplayBuffer`` per run, the same
+relabelling): a relabelled transition's env reward is the env's ``compute_reward`` on the new goal,
+its stored shaping term ``F = r - r_env`` is kept (a learned potential recomputes it, as above) and
+``r = r_env + F``; the normaliser sees relabelled goals as Baselines' (``agent.norm_goals``).
 Multi-goal envs draw a new goal every episode from their own generators; so that a resumed job
 draws the same goals, the env is reseeded (``EnvBase.set_seed``) before every rollout batch with a
 seed that depends only on the job's seed and the batch's index.
@@ -78,6 +79,7 @@ class OffPolicyExperiment:
     subgoals: dict | None = None  # the runs' subgoals as plain data (written as subgoals.json)
     obs_keys: tuple = ("observation",)  # the networks' input entries (goal-conditioned: + "desired_goal")
     reseed: int | None = None  # multi-goal envs: the base seed of the per-batch env reseeding (None: never)
+    norm_goals: str = "stored"  # HER: the normaliser's goals, relabelled (Baselines) | stored (replay.store_rollouts)
 
 
 @dataclass

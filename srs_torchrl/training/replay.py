@@ -8,10 +8,16 @@ from torchrl.data import LazyTensorStorage, ReplayBuffer
 
 from srs_torchrl.agents.ddpg import policy_input
 from srs_torchrl.shaping import SubgoalShaping
+from srs_torchrl.training.her_sampler import HindsightReplayBuffer, relabelled_inputs
 from srs_torchrl.training.hindsight import HindsightReplay
 
-__all__ = ["GOAL_KEYS", "STORED_KEYS", "make_replay_buffer", "recompute_shaping", "sample_batch", "stack_runs",
-           "store_rollouts"]
+__all__ = ["GOAL_KEYS", "HER_SAMPLERS", "NORM_GOALS", "STORED_KEYS", "is_hindsight", "make_hindsight_buffer",
+           "make_replay_buffer", "recompute_shaping", "sample_batch", "stack_runs", "store_rollouts"]
+
+#: ``agent.her_sampler``: ``index`` (:class:`HindsightReplayBuffer`) | ``torchrl`` (:class:`HindsightReplay`).
+HER_SAMPLERS = ("index", "torchrl")
+#: ``agent.norm_goals``: the goals the normaliser sees under HER.
+NORM_GOALS = ("relabelled", "stored")
 
 #: What a replay transition keeps (the subgoal entries only when the env is shaped).
 STORED_KEYS = ("observation", "action", "subgoal_count", "subgoal_node", "subgoal_potential",
@@ -28,6 +34,28 @@ def make_replay_buffer(size: int, batch_size: int) -> ReplayBuffer:
     if size < 1 or batch_size < 1:
         raise ValueError(f"buffer_size={size} and batch_size={batch_size} must be >= 1")
     return ReplayBuffer(storage=LazyTensorStorage(int(size)), batch_size=int(batch_size))
+
+
+def make_hindsight_buffer(agent, runs: int, gym_id: str, episode_steps: int):
+    """The hindsight replay ``agent`` (the ``agent`` config: ``her``, ``replay_k``, ``her_sampler``,
+    ``buffer_size``, ``batch_size``) asks for, its rewards by the env's ``compute_reward``."""
+    from srs_torchrl.envs.fetch import FetchRewardFn
+
+    if agent.her_sampler not in HER_SAMPLERS:
+        raise ValueError(f"agent.her_sampler={agent.her_sampler!r}: expected one of {HER_SAMPLERS}")
+    if agent.norm_goals not in NORM_GOALS:
+        raise ValueError(f"agent.norm_goals={agent.norm_goals!r}: expected one of {NORM_GOALS}")
+    reward_fn = FetchRewardFn(gym_id)
+    if agent.her_sampler == "torchrl":
+        return HindsightReplay(runs, agent.buffer_size, agent.batch_size, agent.her, agent.replay_k, reward_fn,
+                               episode_steps=episode_steps)
+    return HindsightReplayBuffer(reward_fn, runs, agent.buffer_size, agent.batch_size, agent.her, agent.replay_k,
+                                 episode_steps)
+
+
+def is_hindsight(buffer) -> bool:
+    """Whether ``buffer`` relabels goals (either sampler)."""
+    return isinstance(buffer, (HindsightReplay, HindsightReplayBuffer))
 
 
 def stack_runs(data: TensorDictBase, runs: int) -> TensorDictBase:
@@ -60,8 +88,10 @@ def recompute_shaping(batch: TensorDictBase, shaping: SubgoalShaping) -> None:
 
 def store_rollouts(x, data: TensorDictBase, recompute: bool) -> None:
     """Stores a rollout batch of the off-policy experiment ``x`` (its replay slots, run-major) and
-    updates its normaliser; ``recompute``: a learned potential (its shaping recomputed at sample time)."""
-    her = isinstance(x.buffer, HindsightReplay)
+    updates its normaliser; ``recompute``: a learned potential (its shaping recomputed at sample time).
+    Under HER with ``x.norm_goals == "relabelled"`` the normaliser sees what Baselines' ``store_episode``
+    feeds it: as many transitions as were stored, drawn from them with hindsight goals."""
+    her = is_hindsight(x.buffer)
     extra = GOAL_KEYS if her else tuple(k for k in x.obs_keys if k not in STORED_KEYS)  # the goal, if observed
     keys = [k for k in (*STORED_KEYS, *extra) if k in data.keys(True)]
     selected = data.select(*keys)
@@ -71,14 +101,18 @@ def store_rollouts(x, data: TensorDictBase, recompute: bool) -> None:
             nxt.set("env_reward", nxt.get("reward").clone())
         elif not recompute:  # a stationary potential: its shaping term, kept through relabelling
             nxt.set("shaping", nxt.get("reward") - nxt.get("env_reward"))
-    x.buffer.extend(stack_runs(selected, x.runs))
+    slots = stack_runs(selected, x.runs)
+    x.buffer.extend(slots)
+    if her and x.norm_goals == "relabelled":
+        x.normalizer.update(relabelled_inputs(slots, x.max_steps, x.buffer.her_ratio, x.buffer.strategy, x.obs_keys))
+        return
     raw = policy_input(data, x.obs_keys)
     x.normalizer.update(raw.reshape(x.runs, -1, raw.shape[-1]))
 
 
 def sample_batch(x, recompute: bool) -> TensorDictBase:
     """A ``[R, B]`` batch of ``x``'s replay: row ``r`` holds run ``r``'s transitions, shaping current."""
-    if isinstance(x.buffer, HindsightReplay):
+    if is_hindsight(x.buffer):
         batch = x.buffer.sample()  # [R, B], a share relabelled: ("next", "env_reward") on the new goal
         nxt = batch.get("next")
         env_reward = nxt.get("env_reward")

@@ -157,15 +157,13 @@ def build_fetch_experiment(cfg: DictConfig) -> OffPolicyExperiment:
     if ag.her == "none":
         buffer = make_replay_buffer(ag.buffer_size, ag.batch_size)
     else:
-        from srs_torchrl.envs.fetch import FetchRewardFn
-        from srs_torchrl.training.hindsight import HindsightReplay
+        from srs_torchrl.training.replay import make_hindsight_buffer
 
-        buffer = HindsightReplay(learnings, ag.buffer_size, ag.batch_size, ag.her, ag.replay_k,
-                                 FetchRewardFn(ec.gym_id), episode_steps=ec.max_steps)
+        buffer = make_hindsight_buffer(ag, learnings, ec.gym_id, ec.max_steps)
     return OffPolicyExperiment(env, learnings, w, ec.max_steps, explore, normalizer, loss, actor_opt, critic_opt,
                                updater, buffer, labels, None if box is None else box.series, shaping,
                                None if box is None else describe_box_subgoals(box, seeds), obs_keys=obs_keys,
-                               reseed=cfg.seed if multi else None)
+                               reseed=cfg.seed if multi else None, norm_goals=ag.norm_goals)
 
 
 def describe_box_subgoals(box: BoxSubgoals, task_seeds: list[int]) -> dict:
