@@ -33,7 +33,8 @@ def main(cfg: DictConfig) -> float:
     except Interrupted as e:
         log.warning("%s", e)
         print(f"interrupted: {e}", file=sys.stderr)
-        sys.exit(130)
+        e.pass_on()  # in a submitit job, SIGUSR2's own handler: it requeues the job (which then resumes)
+        sys.exit(e.exit_code)  # 130 after Ctrl-C, 143 after SIGTERM
     return summary["asymptotic_steps" if "asymptotic_steps" in summary else "asymptotic_success_rate"]["mean"]
 
 

@@ -3,6 +3,8 @@
 A relabelled transition has a new desired goal (an achieved goal of its own episode), its env
 reward is the env's own ``compute_reward`` on that goal, and its shaping term is the one stored
 with it (a stationary potential) or recomputed from its stored abstract states (the learned one).
+Both samplers (``agent.her_sampler=index``, the default, and ``torchrl``) are held to this; the
+index sampler against ``HERReplayBuffer`` itself: ``tests/test_her_sampler.py``.
 """
 from __future__ import annotations
 
@@ -17,26 +19,37 @@ from srs_torchrl.envs.fetch import FetchRewardFn  # noqa: E402
 from srs_torchrl.training.domains.fetch.build import build_fetch_experiment  # noqa: E402
 from srs_torchrl.training.hindsight import HindsightReplay  # noqa: E402
 from srs_torchrl.training.offpolicy import OffPolicyTrainer  # noqa: E402
+from srs_torchrl.training.replay import is_hindsight  # noqa: E402
 
 HER = ["env.goal=multi", "agent.her=future", "agent.replay_k=4"]
+SAMPLERS = ["index", "torchrl"]
+
+
+def stored(x, r, index):
+    """Run ``r``'s stored transitions at ``index`` (either sampler's storage)."""
+    if isinstance(x.buffer, HindsightReplay):
+        return x.buffer.buffers[r].storage[index]
+    return x.buffer.storage[index][:, r]
 
 
 def sources(x, batch):
     """The stored transitions a ``[R, B]`` HER batch was drawn from (by its ``index``)."""
-    return torch.stack([x.buffer.buffers[r].storage[batch["index"][r]] for r in range(x.runs)], 0)
+    return torch.stack([stored(x, r, batch["index"][r]) for r in range(x.runs)], 0)
 
 
 def relabelled(batch, stored):
     return (batch["desired_goal"] != stored["desired_goal"]).any(-1)
 
 
+@pytest.mark.parametrize("sampler", SAMPLERS)
 @pytest.mark.parametrize("strategy", ["future", "final", "episode"])
-def test_relabelled_reward_is_compute_reward_and_the_shaping_term_is_kept(strategy):
+def test_relabelled_reward_is_compute_reward_and_the_shaping_term_is_kept(strategy, sampler):
     cfg = make(["shaping=hsrs", "shaping.potential=counter", "shaping.eta=0.5", "env.subgoal_margin=0.25", *HER,
-                f"agent.her={strategy}"])
+                f"agent.her={strategy}", f"agent.her_sampler={sampler}"])
     x = build_fetch_experiment(cfg)
     try:
-        assert isinstance(x.buffer, HindsightReplay) and x.obs_keys == ("observation", "desired_goal")
+        assert is_hindsight(x.buffer) and x.obs_keys == ("observation", "desired_goal")
+        assert isinstance(x.buffer, HindsightReplay) == (sampler == "torchrl")
         trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=0, test_rollouts=0)
         raw = collect(trainer, batches=2)
         assert torch.cat([d["next", "subgoal_count"] for d in raw], 1).max() >= 1  # some shaping to keep
@@ -69,15 +82,16 @@ def test_relabelled_reward_is_compute_reward_and_the_shaping_term_is_kept(strate
         assert n_relabelled > 0
         if strategy == "final":  # the goal is the episode's last achieved goal
             ends = (batch["index"] // 50) * 50 + 49
-            last = torch.stack([x.buffer.buffers[r].storage[ends[r]]["next", "achieved_goal"] for r in range(x.runs)])
+            last = torch.stack([stored(x, r, ends[r])["next", "achieved_goal"] for r in range(x.runs)])
             m = relabelled(batch, sources(x, batch))
             assert torch.equal(batch["desired_goal"][m], last[m])
     finally:
         x.env.close()
 
 
-def test_future_goals_come_from_the_same_episode_at_a_later_step():
-    cfg = make(["shaping=none", *HER])
+@pytest.mark.parametrize("sampler", SAMPLERS)
+def test_future_goals_come_from_the_same_episode_at_a_later_step(sampler):
+    cfg = make(["shaping=none", *HER, f"agent.her_sampler={sampler}"])
     x = build_fetch_experiment(cfg)
     try:
         trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=0, test_rollouts=0)
@@ -86,11 +100,10 @@ def test_future_goals_come_from_the_same_episode_at_a_later_step():
         stored = sources(x, batch)
         moved = relabelled(batch, stored)
         for r in range(x.runs):
-            storage = x.buffer.buffers[r].storage
             for i in moved[r].nonzero().flatten().tolist():
                 idx = int(batch["index"][r, i])
                 episode = torch.arange((idx // 50) * 50, (idx // 50) * 50 + 50)
-                later = storage[episode[episode >= idx]]["next", "achieved_goal"]  # ag_{t+1} .. ag_T
+                later = stored(x, r, episode[episode >= idx])["next", "achieved_goal"]  # ag_{t+1} .. ag_T
                 assert (later == batch["desired_goal"][r, i]).all(-1).any()
         assert int(moved.sum()) > 0
         torch.testing.assert_close(batch["next", "reward"], batch["next", "env_reward"])  # unshaped: r = r_env
@@ -98,8 +111,9 @@ def test_future_goals_come_from_the_same_episode_at_a_later_step():
         x.env.close()
 
 
-def test_learned_potential_is_recomputed_from_the_stored_abstract_states_under_her():
-    cfg = make(["shaping=hsrs", "env.subgoal_margin=0.25", *HER])
+@pytest.mark.parametrize("sampler", SAMPLERS)
+def test_learned_potential_is_recomputed_from_the_stored_abstract_states_under_her(sampler):
+    cfg = make(["shaping=hsrs", "env.subgoal_margin=0.25", *HER, f"agent.her_sampler={sampler}"])
     x = build_fetch_experiment(cfg)
     try:
         trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=0, test_rollouts=0)
@@ -118,13 +132,45 @@ def test_learned_potential_is_recomputed_from_the_stored_abstract_states_under_h
         x.env.close()
 
 
+@pytest.mark.parametrize("norm_goals", ["relabelled", "stored"])
+def test_the_normaliser_sees_relabelled_goals_as_in_baselines(norm_goals, monkeypatch):
+    """``agent.norm_goals=relabelled``: after storing a batch of episodes the normaliser is updated
+    with as many transitions drawn from them with hindsight goals (Baselines' ``store_episode``);
+    ``stored``: with the batch's own observations and desired goals."""
+    import srs_torchrl.training.replay as replay
+
+    fed, real = [], replay.relabelled_inputs
+    monkeypatch.setattr(replay, "relabelled_inputs", lambda *a, **k: fed.append(real(*a, **k)) or fed[-1])
+    x = build_fetch_experiment(make(["shaping=none", *HER, f"agent.norm_goals={norm_goals}"]))
+    try:
+        assert x.norm_goals == norm_goals
+        trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=0, test_rollouts=0)
+        raw = collect(trainer, batches=2)
+        n = x.workers * x.max_steps  # transitions per run and batch
+        assert x.normalizer.count.flatten().tolist() == [2.0 * n] * x.runs
+        goals = torch.cat([d["desired_goal"].reshape(x.runs, -1, 3) for d in raw], 1).double()  # run-major
+        goal_sums = x.normalizer.sum[:, 0, -3:]
+        if norm_goals == "stored":
+            assert not fed
+            torch.testing.assert_close(goal_sums, goals.sum(1))
+            return
+        assert len(fed) == 2 and fed[0].shape == (x.runs, n, 28)
+        torch.testing.assert_close(x.normalizer.sum[:, 0], torch.cat(fed, 1).double().sum(1))
+        assert not torch.allclose(goal_sums, goals.sum(1))
+        achieved = {tuple(g.tolist()) for d in raw for g in d["next", "achieved_goal"].reshape(-1, 3)}
+        relabelled = torch.cat([f[:, :int(0.8 * n), -3:] for f in fed], 1).reshape(-1, 3)
+        assert all(tuple(g.tolist()) in achieved for g in relabelled)  # the first 80%: achieved goals
+    finally:
+        x.env.close()
+
+
 def test_the_multi_goal_env_without_her_keeps_goals_and_rewards():
     """DDPG without HER on the multi-goal task (the issue's comparison): the goal is stored and
     observed, nothing is relabelled."""
     cfg = make(["shaping=hsrs", "shaping.potential=counter", "env.goal=multi", "agent.her=none"])
     x = build_fetch_experiment(cfg)
     try:
-        assert not isinstance(x.buffer, HindsightReplay) and x.obs_keys == ("observation", "desired_goal")
+        assert not is_hindsight(x.buffer) and x.obs_keys == ("observation", "desired_goal")
         trainer = OffPolicyTrainer(x, epochs=1, cycles=1, rollouts_per_cycle=1, batches=1, test_rollouts=0)
         raw = collect(trainer, batches=1)
         batch = trainer.sample()

@@ -1,4 +1,5 @@
-"""Checkpoints and resume (SIGKILL, SIGINT), no overwriting, clear errors, the NaN stop."""
+"""Checkpoints and resume (SIGKILL; SIGINT, SIGTERM and SIGUSR2, which stop a job with a checkpoint),
+no overwriting, clear errors, the NaN stop."""
 from __future__ import annotations
 
 import json
@@ -45,11 +46,16 @@ def test_sigkill_then_resume_is_bit_identical(engine_reference, tmp_path):
     assert (job / "episodes.csv").read_bytes() == (reference / "episodes.csv").read_bytes()
 
 
-def test_sigint_writes_checkpoint_and_partial_summary_then_resumes(engine_reference, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_sigint_writes_checkpoint_and_partial_summary_then_resumes(sig, engine_reference, tmp_path):
+    """Ctrl-C, and SIGTERM (what Slurm sends before preemption or the time limit): a checkpoint,
+    the partial outputs, exit 128 + signal, then ``resume=`` finishes the job bit-identically."""
     engine_job, reference = engine_reference
     job = tmp_path / "job"
-    p = start(job, signal.SIGINT, engine_job)
-    assert p.returncode == 130, p.stderr.read()[-2000:] if p.stderr else ""
+    p = start(job, sig, engine_job)
+    err = p.communicate()[1]
+    assert p.returncode == 128 + sig, err[-2000:]
+    assert f"interrupted by {signal.Signals(sig).name}" in err
     partial = json.loads((job / "summary_partial.json").read_text())
     assert partial["partial"] and len(partial["episodes_finished_per_run"]) == 10
     assert (job / "episodes.csv.partial").exists() and not (job / "summary.json").exists()
@@ -57,6 +63,26 @@ def test_sigint_writes_checkpoint_and_partial_summary_then_resumes(engine_refere
     assert r.returncode == 0, r.stderr[-2000:]
     assert (job / "episodes.csv").read_bytes() == (reference / "episodes.csv").read_bytes()
     assert not (job / "summary_partial.json").exists()
+
+
+def test_sigusr2_stops_with_a_checkpoint_and_resume_auto_continues_the_job_in_place(tmp_path):
+    """SIGUSR2 (submitit's signal before the time limit) stops the job as SIGTERM does; a job
+    started again with its own overrides, its own directory and ``resume=auto`` (what a requeued
+    submitit job does by itself) finishes it bit-identically; ``resume=auto`` on a fresh directory
+    starts a new job."""
+    engine_job = ENGINE_JOBS["collector"]
+    fresh = tmp_path / "fresh"
+    r = train(*engine_job, "resume=auto", f"hydra.run.dir={fresh}")
+    assert r.returncode == 0, r.stderr[-2000:]
+    job = tmp_path / "job"
+    p = start(job, signal.SIGUSR2, engine_job)
+    assert p.returncode == 128 + signal.SIGUSR2, p.stderr.read()[-2000:] if p.stderr else ""
+    assert (job / "ckpt" / "last.pt").exists() and not (job / "summary.json").exists()
+    r = train(*engine_job, "resume=auto", f"hydra.run.dir={job}")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (job / "episodes.csv").read_bytes() == (fresh / "episodes.csv").read_bytes()
+    r = train(*engine_job, "resume=auto", f"hydra.run.dir={job}")  # finished: never overwritten
+    assert r.returncode == 2 and "already holds a job" in r.stderr
 
 
 def test_resume_refuses_another_config_and_non_job_dirs(reference, tmp_path):

@@ -1,8 +1,10 @@
 """Pick-and-place checkpoints: SIGKILL or SIGINT between cycles, then resume, bit-identically.
 
-The default job is the authors' setting (multi-goal, HER: one replay buffer per run, chunk files
-in ``ckpt/replay_run<r>/``, goals drawn from per-batch env seeds); the single-goal job without
-HER (one buffer, chunks in ``ckpt/``) is checked after SIGKILL too."""
+The default job is the authors' setting (multi-goal, HER with the index sampler: one buffer for
+all runs, chunk files in ``ckpt/``, goals drawn from per-batch env seeds); HER through torchrl's
+``HERReplayBuffer`` (``agent.her_sampler=torchrl``: one buffer per run, chunks in
+``ckpt/replay_run<r>/``) writes the same job, and it and the single-goal job without HER are checked
+after SIGKILL too. SIGTERM (what Slurm sends before preemption) stops a job as SIGINT does."""
 from __future__ import annotations
 
 import json
@@ -25,6 +27,7 @@ JOB = ["env=pickplace", "shaping=hsrs", "runs=2", "epochs=2", "env.workers=1", "
        "agent.buffer_size=200", "agent.batch_size=32", "agent.hidden=16", "env.range_episodes=2", "progress=false",
        "logger=none"]
 SINGLE = [*JOB, "env.goal=single", "agent.her=none"]
+TORCHRL = [*JOB, "agent.her_sampler=torchrl"]
 # buffer_size 200 < 2 epochs x 3 cycles x 50 = 300 transitions per run: the replay wraps around before the end
 
 
@@ -52,17 +55,24 @@ def reference_single(tmp_path_factory):
     return finished_job(tmp_path_factory, *SINGLE)
 
 
-@pytest.mark.parametrize("variant", ["her", "single"])
+def test_both_her_samplers_write_the_same_job(reference, tmp_path_factory):
+    """The index sampler draws what HERReplayBuffer draws, in the same order: the same job."""
+    job = finished_job(tmp_path_factory, *TORCHRL)
+    assert (job / "epochs.csv").read_bytes() == (reference / "epochs.csv").read_bytes()
+
+
+@pytest.mark.parametrize("variant", ["her", "torchrl", "single"])
 def test_sigkill_then_resume_is_bit_identical(variant, request, tmp_path):
-    args, reference = (JOB, request.getfixturevalue("reference")) if variant == "her" else (
-        SINGLE, request.getfixturevalue("reference_single"))
+    args, reference = {"her": (JOB, "reference"), "torchrl": (TORCHRL, "reference"),  # the same job
+                       "single": (SINGLE, "reference_single")}[variant]
+    reference = request.getfixturevalue(reference)
     job = tmp_path / "job"
     p = start(job, signal.SIGKILL, args)
     assert p.returncode == -signal.SIGKILL
     assert not (job / "epochs.csv").exists()
     state = torch.load(job / "ckpt" / "last.pt", weights_only=False)
     assert state["position"] != (2, 3)  # stopped before the end
-    assert ("runs" in state["buffer"]) == (variant == "her")
+    assert ("runs" in state["buffer"]) == (variant == "torchrl")  # one buffer per run
     assert manifest_files(state["buffer"]) <= chunk_files(job)
     r = train(*args, f"resume={job}", f"hydra.run.dir={tmp_path / 'resume_log'}")
     assert r.returncode == 0, r.stderr[-2000:]
@@ -72,10 +82,11 @@ def test_sigkill_then_resume_is_bit_identical(variant, request, tmp_path):
     assert res["env_steps"] == ref["env_steps"] and res["gradient_steps"] == ref["gradient_steps"]
 
 
-def test_sigint_writes_checkpoint_and_partial_log_then_resumes(reference, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_sigint_writes_checkpoint_and_partial_log_then_resumes(sig, reference, tmp_path):
     job = tmp_path / "job"
-    p = start(job, signal.SIGINT)
-    assert p.returncode == 130, p.stderr.read()[-2000:] if p.stderr else ""
+    p = start(job, sig)
+    assert p.returncode == 128 + sig, p.stderr.read()[-2000:] if p.stderr else ""
     partial = json.loads((job / "summary_partial.json").read_text())
     assert partial["partial"] and 0 <= partial["epochs_finished"] < 2 and "resume=" in partial["resume"]
     assert (job / "epochs.csv.partial").exists() and not (job / "summary.json").exists()

@@ -1,5 +1,13 @@
 """Checkpoints of a training job: everything needed to continue bit-identically on CPU, and the
-stops that write one (SIGINT) or keep the last one (a non-finite value)."""
+stops that write one (SIGINT, SIGTERM, SIGUSR2) or keep the last one (a non-finite value).
+
+SIGTERM is what Slurm (and ``kill``) sends a job before it ends it (at preemption, at the time
+limit, on ``scancel``); SIGUSR2 is what submitit has Slurm send ``signal_delay_s`` before the time
+limit (``--signal=USR2@...``) and on preemption. Both stop a job as Ctrl-C does: after the current
+batch, with a checkpoint. The handler that was installed before the job (submitit's, in a
+submitit job: it requeues the job on SIGUSR2) is handed the signal afterwards
+(:meth:`Interrupted.pass_on`), once the checkpoint is on disk.
+"""
 from __future__ import annotations
 
 import os
@@ -10,34 +18,87 @@ from pathlib import Path
 
 import torch
 
-__all__ = ["Checkpointer", "Interrupted", "NonFiniteError", "catch_sigint", "env_generators"]
+__all__ = ["Checkpointer", "Interrupted", "NonFiniteError", "STOP_SIGNALS", "StopSignals", "catch_sigint",
+           "catch_stop_signals", "env_generators"]
+
+#: The signals that stop a job at its next clean point with a checkpoint.
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGUSR2") if hasattr(signal, name))
 
 
 class Interrupted(Exception):
-    """SIGINT stopped the job after its current batch; a checkpoint was written."""
+    """A stop signal (``signum``) stopped the job after its current batch; a checkpoint was written.
+
+    ``previous`` is the handler that signal had before the job (``signal.SIG_DFL``, Python's
+    ``default_int_handler``, or a scheduler's: submitit's requeues the job).
+    """
+
+    def __init__(self, message: str, signum: int = signal.SIGINT, previous=None):
+        super().__init__(message)
+        self.signum, self.previous = int(signum), previous
+
+    @property
+    def exit_code(self) -> int:
+        """The shell's code of a process ended by the signal: 130 for SIGINT, 143 for SIGTERM."""
+        return 128 + self.signum
+
+    def pass_on(self) -> None:
+        """Calls the handler the signal had before the job, if it was a Python function other than
+        Ctrl-C's ``KeyboardInterrupt`` (in a submitit job, SIGUSR2's requeues the job and exits)."""
+        handler = self.previous
+        if callable(handler) and handler is not signal.default_int_handler:
+            handler(self.signum, None)
 
 
 class NonFiniteError(FloatingPointError):
     """A NaN or infinite value appeared in training; the last good checkpoint is kept."""
 
 
+class StopSignals(list):
+    """The stop signals received so far, in order (empty, so false, until one arrives), and
+    ``previous``: the handler each replaced."""
+
+    previous: dict
+
+    def interrupted(self, where: str) -> Interrupted:
+        """The :class:`Interrupted` of the first signal received (``where``: the job's position)."""
+        signum = self[0]
+        return Interrupted(f"interrupted by {signal.Signals(signum).name} {where}", signum, self.previous.get(signum))
+
+
 @contextmanager
-def catch_sigint(enabled: bool = True):
-    """Within the block, SIGINT appends to the yielded list instead of raising
-    ``KeyboardInterrupt``, so a trainer can stop at a clean point (after a batch) with a
-    checkpoint. Off the main thread (no signal handling there) the list stays empty."""
-    flag: list = []
-    previous = None
+def catch_stop_signals(enabled: bool = True):
+    """Within the block, each of :data:`STOP_SIGNALS` appends its number to the yielded
+    :class:`StopSignals` instead of acting (SIGINT raising ``KeyboardInterrupt``, SIGTERM ending the
+    process), so a trainer can stop at a clean point (after a batch) with a checkpoint. The
+    handlers are restored on leaving. Off the main thread (no signal handling there) it stays empty.
+
+    Examples:
+        >>> import os
+        >>> before = signal.getsignal(signal.SIGTERM)
+        >>> with catch_stop_signals() as received:
+        ...     os.kill(os.getpid(), signal.SIGTERM)  # the process goes on
+        ...     time.sleep(0.01)
+        >>> [signal.Signals(s).name for s in received], signal.getsignal(signal.SIGTERM) is before
+        (['SIGTERM'], True)
+    """
+    received = StopSignals()
+    received.previous = {}
     if enabled:
         try:
-            previous = signal.signal(signal.SIGINT, lambda *_: flag.append(True))
+            for sig in STOP_SIGNALS:
+                received.previous[sig] = signal.signal(sig, lambda signum, _: received.append(signum))
         except ValueError:  # not the main thread
-            previous = None
+            for sig, handler in received.previous.items():
+                signal.signal(sig, handler)
+            received.previous = {}
     try:
-        yield flag
+        yield received
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
+        for sig, handler in received.previous.items():
+            signal.signal(sig, handler)
+
+
+catch_sigint = catch_stop_signals  # its name while it caught SIGINT alone
 
 
 def env_generators(env) -> dict[str, torch.Generator]:

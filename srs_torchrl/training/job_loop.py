@@ -4,15 +4,15 @@ An engine (on-policy: :class:`~srs_torchrl.training.engines.base.OnPolicyEngine`
 :class:`~srs_torchrl.training.offpolicy.OffPolicyTrainer`) implements :class:`LoopSteps`: it
 opens its state (or restores a checkpoint), advances one unit at a time (a batched step or a
 block of them; a cycle or an epoch's end) and says where it may be checkpointed. The loop
-checkpoints every ``checkpointer.interval_s`` seconds and on SIGINT (then raises
-:class:`Interrupted`), and on a :class:`NonFiniteError` says what is left: the last checkpoint,
-written before the bad value. The learned potential is saved and restored here too.
+checkpoints every ``checkpointer.interval_s`` seconds and on a stop signal (SIGINT, SIGTERM,
+SIGUSR2: ``checkpoint.STOP_SIGNALS``; then raises :class:`Interrupted`), and on a
+:class:`NonFiniteError` says what is left: the last checkpoint, written before the bad value. The learned potential is saved and restored here too.
 """
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
-from srs_torchrl.training.checkpoint import Checkpointer, Interrupted, NonFiniteError, catch_sigint
+from srs_torchrl.training.checkpoint import Checkpointer, NonFiniteError, catch_stop_signals
 
 __all__ = ["LoopSteps", "potential_state", "restore_potential", "run_loop"]
 
@@ -60,7 +60,7 @@ class LoopSteps(ABC):
 def run_loop(steps: LoopSteps, checkpointer: Checkpointer | None, resume: dict | None) -> None:
     """Runs ``steps`` to the end of its job (see the module docstring)."""
     steps.loop_open(resume)
-    with catch_sigint(checkpointer is not None) as interrupted:
+    with catch_stop_signals(checkpointer is not None) as interrupted:
         if steps.progress:
             from tqdm.auto import tqdm
 
@@ -71,7 +71,7 @@ def run_loop(steps: LoopSteps, checkpointer: Checkpointer | None, resume: dict |
                     checkpointer.save(steps.checkpoint_state())
                     steps.after_checkpoint()
                     if interrupted:
-                        raise Interrupted(f"interrupted {steps.position()}; checkpoint in {checkpointer.path}")
+                        raise interrupted.interrupted(f"{steps.position()}; checkpoint in {checkpointer.path}")
             steps.loop_finish()
         except NonFiniteError as e:
             kept = checkpointer is not None and checkpointer.path.exists()

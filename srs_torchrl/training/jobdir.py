@@ -3,13 +3,14 @@ job being resumed, checked against the config), the subgoal series, the git comm
 and TensorBoard's hparams."""
 from __future__ import annotations
 
+import os
 import subprocess
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-__all__ = ["RESUME_FREE_KEYS", "git_commit", "job_directory", "log_hparams", "make_logger", "threshold_text",
-           "write_series_csv"]
+__all__ = ["RESUME_FREE_KEYS", "git_commit", "in_submitit_job", "job_directory", "log_hparams", "make_logger",
+           "resume_target", "threshold_text", "write_series_csv"]
 
 #: Keys that may differ between a job and its resumption (they do not change the results).
 RESUME_FREE_KEYS = ("output_dir", "resume", "progress", "checkpoint_interval_s", "threads", "logger")
@@ -100,26 +101,48 @@ def _flat(d: dict, prefix: str = "") -> dict:
     return out
 
 
+def in_submitit_job() -> bool:
+    """Whether this process runs a submitit job (Hydra's ``submitit_slurm``/``submitit_local``
+    launchers): submitit's job scripts export ``SUBMITIT_EXECUTOR``."""
+    return bool(os.environ.get("SUBMITIT_EXECUTOR"))
+
+
+def resume_target(cfg: DictConfig) -> str | None:
+    """The job directory ``cfg.resume`` continues, or None for a new job. ``resume=auto`` (what a
+    submitit job does when ``resume`` is not given: a requeued job runs with its first overrides)
+    continues the job's own ``output_dir`` if that holds an unfinished job's checkpoint."""
+    resume = cfg.resume
+    if resume is None and in_submitit_job():
+        resume = "auto"
+    if resume != "auto":
+        return resume
+    out = Path(cfg.output_dir)
+    unfinished = (out / "ckpt" / "last.pt").is_file() and not (out / "summary.json").is_file()
+    return str(out) if unfinished else None
+
+
 def job_directory(cfg: DictConfig) -> Path:
-    """Where the job writes: a new directory, or the job being resumed (checked against cfg)."""
+    """Where the job writes: a new directory, or the job being resumed (checked against cfg);
+    :func:`resume_target` says which."""
     import yaml
 
-    if cfg.resume is None:
+    resume = resume_target(cfg)
+    if resume is None:
         out = Path(cfg.output_dir)
         if any((out / name).exists() for name in ("summary.json", "episodes.csv", "epochs.csv", "ckpt")):
             raise ValueError(f"{out} already holds a job: refusing to overwrite it (resume={out} continues it)")
         return out
-    out = Path(cfg.resume)
+    out = Path(resume)
     if not (out / "config.yaml").is_file() or not (out / "ckpt" / "last.pt").is_file():
-        raise ValueError(f"resume={cfg.resume}: not a job directory with a checkpoint "
+        raise ValueError(f"resume={resume}: not a job directory with a checkpoint "
                          "(expected config.yaml and ckpt/last.pt in it)")
     if (out / "summary.json").is_file():
-        raise ValueError(f"resume={cfg.resume}: that job has already finished (summary.json exists)")
+        raise ValueError(f"resume={resume}: that job has already finished (summary.json exists)")
     saved = _flat(yaml.safe_load((out / "config.yaml").read_text()))
     current = _flat(OmegaConf.to_container(cfg, resolve=True))
     free = lambda k: k.split(".")[0] in RESUME_FREE_KEYS  # noqa: E731
     diff = sorted(k for k in set(saved) | set(current) if not free(k) and saved.get(k) != current.get(k))
     if diff:
         shown = ", ".join(f"{k}: job {saved.get(k)!r} vs now {current.get(k)!r}" for k in diff[:5])
-        raise ValueError(f"resume={cfg.resume} belongs to another config ({shown}); give the job's own overrides")
+        raise ValueError(f"resume={resume} belongs to another config ({shown}); give the job's own overrides")
     return out

@@ -252,7 +252,10 @@ def run_job(cfg: DictConfig) -> dict:
     x = build_experiment(cfg)  # bad subgoals, maps, ... fail here, before any output
     checkpointer = Checkpointer(out, cfg.checkpoint_interval_s)
     try:
-        resume_state = checkpointer.load() if cfg.resume is not None else None
+        # job_directory refuses a new job's directory that holds a checkpoint: one here is the job's to resume
+        resume_state = checkpointer.load() if checkpointer.exists() else None
+        if resume_state is not None and cfg.resume != str(out):
+            log.info("resuming the job in %s from its checkpoint (resume=%s)", out, cfg.resume or "auto, submitit")
         if resume_state is None:
             (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
             job.write_inputs(x, cfg, out)
