@@ -25,7 +25,7 @@ HER = ["env.goal=multi", "agent.her=future", "agent.replay_k=4"]
 SAMPLERS = ["index", "torchrl"]
 
 
-def stored(x, r, index):
+def stored_at(x, r, index):
     """Run ``r``'s stored transitions at ``index`` (either sampler's storage)."""
     if isinstance(x.buffer, HindsightReplay):
         return x.buffer.buffers[r].storage[index]
@@ -34,7 +34,7 @@ def stored(x, r, index):
 
 def sources(x, batch):
     """The stored transitions a ``[R, B]`` HER batch was drawn from (by its ``index``)."""
-    return torch.stack([stored(x, r, batch["index"][r]) for r in range(x.runs)], 0)
+    return torch.stack([stored_at(x, r, batch["index"][r]) for r in range(x.runs)], 0)
 
 
 def relabelled(batch, stored):
@@ -82,7 +82,7 @@ def test_relabelled_reward_is_compute_reward_and_the_shaping_term_is_kept(strate
         assert n_relabelled > 0
         if strategy == "final":  # the goal is the episode's last achieved goal
             ends = (batch["index"] // 50) * 50 + 49
-            last = torch.stack([stored(x, r, ends[r])["next", "achieved_goal"] for r in range(x.runs)])
+            last = torch.stack([stored_at(x, r, ends[r])["next", "achieved_goal"] for r in range(x.runs)])
             m = relabelled(batch, sources(x, batch))
             assert torch.equal(batch["desired_goal"][m], last[m])
     finally:
@@ -103,7 +103,7 @@ def test_future_goals_come_from_the_same_episode_at_a_later_step(sampler):
             for i in moved[r].nonzero().flatten().tolist():
                 idx = int(batch["index"][r, i])
                 episode = torch.arange((idx // 50) * 50, (idx // 50) * 50 + 50)
-                later = stored(x, r, episode[episode >= idx])["next", "achieved_goal"]  # ag_{t+1} .. ag_T
+                later = stored_at(x, r, episode[episode >= idx])["next", "achieved_goal"]  # ag_{t+1} .. ag_T
                 assert (later == batch["desired_goal"][r, i]).all(-1).any()
         assert int(moved.sum()) > 0
         torch.testing.assert_close(batch["next", "reward"], batch["next", "env_reward"])  # unshaped: r = r_env

@@ -11,9 +11,10 @@ the same behind TorchRL's replay-buffer interfaces:
   transition of every run per slot, as the plain buffer's, ``replay.stack_runs``) holds whole
   ``T``-step episodes end to end, so transition ``i`` is step ``i % T`` of the episode that starts at
   ``i - i % T``: no episode boundaries to search;
-- :class:`HindsightReplayBuffer` (a ``TensorDictReplayBuffer``) gathers the sampled transitions
-  with one advanced index for all runs (``[R, B]``), then reads the one entry
-  ``("next", "achieved_goal")`` at the goal sources, writes it as ``desired_goal`` and recomputes the
+- :class:`RunSlotStorage` (a ``LazyTensorStorage``) gathers the sampled transitions of all runs
+  at once (``[R, B]``), one ``index_select`` per entry;
+- :class:`HindsightReplayBuffer` (a ``TensorDictReplayBuffer`` over that storage and sampler) then
+  reads the one entry ``("next", "achieved_goal")`` at the goal sources, writes it as ``desired_goal`` and recomputes the
   env reward with ``reward_fn`` (the env's own ``compute_reward``).
 
 The relabelling is that of torchrl's ``HERReplayBuffer`` as
@@ -42,7 +43,7 @@ from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers import Sampler
 
-__all__ = ["HindsightSampler", "HindsightReplayBuffer", "hindsight_indices", "relabelled_inputs"]
+__all__ = ["HindsightSampler", "HindsightReplayBuffer", "RunSlotStorage", "hindsight_indices", "relabelled_inputs"]
 
 STRATEGIES = ("future", "final", "episode")
 
@@ -145,6 +146,47 @@ class HindsightSampler(Sampler):
                 f"her_ratio={self.her_ratio}, strategy={self.strategy!r})")
 
 
+class RunSlotStorage(LazyTensorStorage):
+    """A ``LazyTensorStorage`` of ``[runs]`` slots (one transition of every run each) that gathers
+    ``(slots, runs)`` index pairs as rows of its entries flattened to ``[max_size * R]``.
+
+    ``get((slots, runs))`` returns what ``LazyTensorStorage`` returns for that index (``[R, B]``) but
+    with one ``index_select`` per entry over contiguous rows, 2-3 times faster than the advanced
+    indexing of two index tensors at a million slots (``benchmarks/her_sample.py``); any other index
+    goes to ``LazyTensorStorage``. :meth:`gather` reads one entry at such pairs.
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> storage = RunSlotStorage(4, runs=2)
+        >>> storage.set(torch.arange(4), TensorDict({"x": torch.arange(8.0).reshape(4, 2)}, [4, 2]))
+        >>> slots, runs = torch.tensor([[3, 0], [1, 1]]), torch.tensor([[0, 0], [1, 1]])
+        >>> storage.get((slots, runs))["x"].tolist(), storage.gather("x", slots, runs).tolist()
+        ([[6.0, 0.0], [3.0, 3.0]], [[6.0, 0.0], [3.0, 3.0]])
+    """
+
+    def __init__(self, max_size: int, runs: int, **kwargs):
+        super().__init__(max_size, **kwargs)
+        self.runs = int(runs)
+
+    def get(self, index):
+        if not (isinstance(index, tuple) and len(index) == 2 and all(isinstance(i, torch.Tensor) for i in index)):
+            return super().get(index)
+        slots, runs = index
+        rows = self._rows(slots, runs)
+        return super().get(slice(None)).apply(lambda x: self._take(x, rows, slots.shape), batch_size=slots.shape)
+
+    def gather(self, key, slots: torch.Tensor, runs: torch.Tensor) -> torch.Tensor:
+        """Entry ``key`` at the ``(slots, runs)`` pairs (``[*slots.shape, *entry]``)."""
+        return self._take(super().get(slice(None)).get(key), self._rows(slots, runs), slots.shape)
+
+    def _rows(self, slots, runs):
+        return (slots * self.runs + runs).flatten()
+
+    @staticmethod
+    def _take(x: torch.Tensor, rows: torch.Tensor, shape) -> torch.Tensor:
+        return x.flatten(0, 1).index_select(0, rows.to(x.device)).unflatten(0, shape)
+
+
 class HindsightReplayBuffer(TensorDictReplayBuffer):
     """One replay memory for ``runs`` independent learnings, sampled with hindsight relabelling.
 
@@ -195,7 +237,7 @@ class HindsightReplayBuffer(TensorDictReplayBuffer):
         self.size = int(math.ceil(size / episode_steps) * episode_steps)
         self.her_ratio = 1.0 - 1.0 / (1.0 + replay_k)
         sampler = HindsightSampler(self.runs, self.episode_steps, self.her_ratio, strategy)
-        super().__init__(storage=LazyTensorStorage(self.size), sampler=sampler, batch_size=int(batch_size))
+        super().__init__(storage=RunSlotStorage(self.size, self.runs), sampler=sampler, batch_size=int(batch_size))
         self.reward_fn = reward_fn
         self.goal_key, self.achieved_goal_key, self.reward_key, self.end_key = (
             goal_key, achieved_goal_key, reward_key, end_key)
@@ -223,7 +265,7 @@ class HindsightReplayBuffer(TensorDictReplayBuffer):
         n = goals.shape[-1]
         if n:
             # the one entry the relabelling needs, read at the goal sources only (a view of the storage)
-            achieved = self._storage[:].get(self.achieved_goal_key)[goals, runs[:, :n]]
+            achieved = self._storage.gather(self.achieved_goal_key, goals, runs[:, :n])
             data.get(self.goal_key)[:, :n] = achieved
             relabelled = data[:, :n]  # views: writing into them writes into the batch
             if self._next_goal_key in data.keys(True):
