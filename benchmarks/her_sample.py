@@ -1,14 +1,15 @@
 """One hindsight sample of 1536 transitions from a 1 M-transition buffer: the index sampler beside
 torchrl's ``HERReplayBuffer`` (the trainer's ``agent.her_sampler=index`` and ``torchrl``).
 
-    python benchmarks/her_sample.py [--transitions 1000000] [--batch 1536] [--repeats 30] [--out FILE]
+    python benchmarks/her_sample.py [--transitions 1000000] [--runs 1] [--batch 1536] [--repeats 30] [--out FILE]
 
 Both buffers hold the same transitions: Fetch-sized entries of every key a shaped HER job stores
 (``replay.STORED_KEYS`` + ``replay.GOAL_KEYS``: observation 25 and next observation 25, action 4,
-desired and next achieved goal 3, rewards, flags, subgoal state), 50-step episodes, one run (the
-authors' per-run buffer). Measured, one thread (the trainer's default):
+desired and next achieved goal 3, rewards, flags, subgoal state), 50-step episodes, ``--transitions``
+per run for ``--runs`` runs (default: one run, the authors' per-run buffer). Measured, one thread
+(the trainer's default):
 
-* ``sample_ms``: ``buffer.sample()`` (a ``[1, 1536]`` batch, 80% relabelled, the env reward
+* ``sample_ms``: ``buffer.sample()`` (a ``[runs, 1536]`` batch, 80% relabelled, the env reward
   recomputed by ``FetchRewardFn``), median / min / max over ``--repeats`` calls, after a warm-up;
 * ``first_after_extend_ms``: the first sample after storing one cycle's episodes (2 x 50 steps),
   as a training cycle has it (``HERReplayBuffer`` then rebuilds its cache of episode ends);
@@ -82,28 +83,30 @@ def first_after_extend(buffer, cycle: TensorDict, repeats: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--transitions", type=int, default=1_000_000)
+    ap.add_argument("--runs", type=int, default=1)
     ap.add_argument("--batch", type=int, default=1536)
     ap.add_argument("--repeats", type=int, default=30)
     ap.add_argument("--out", default=None)
     a = ap.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    out = run_header() | {"transitions": a.transitions, "batch": a.batch, "repeats": a.repeats}
-    data = transitions(a.transitions)
-    cycle = transitions(2 * T, seed=1)
+    out = run_header() | {"transitions_per_run": a.transitions, "runs": a.runs, "batch": a.batch,
+                          "repeats": a.repeats}
+    data = transitions(a.transitions, a.runs)
+    cycle = transitions(2 * T, a.runs, seed=1)
     reward_fn = FetchRewardFn("FetchPickAndPlace-v4")
-    out["bytes_per_transition"] = sum(v[0].numel() * v.element_size() for v in data.values(True, True))
+    out["bytes_per_transition"] = sum(v[0, 0].numel() * v.element_size() for v in data.values(True, True))
 
-    new = HindsightReplayBuffer(reward_fn, 1, a.transitions, a.batch, "future", 4, T)
+    new = HindsightReplayBuffer(reward_fn, a.runs, a.transitions, a.batch, "future", 4, T)
     fill(new, data)
     out["index"] = {"sample_ms": timed(new.sample, a.repeats),
                     "first_after_extend_ms": first_after_extend(new, cycle, min(a.repeats, 10))}
     x = SimpleNamespace(buffer=new, shaping=None, obs_keys=("observation", "desired_goal"),
-                        normalizer=ObservationNormalizer(1, 28))
+                        normalizer=ObservationNormalizer(a.runs, 28))
     out["index"]["sample_batch_ms"] = timed(lambda: sample_batch(x, False), a.repeats)
     del new, x
 
-    old = HindsightReplay(1, a.transitions, a.batch, "future", 4, reward_fn, episode_steps=T)
+    old = HindsightReplay(a.runs, a.transitions, a.batch, "future", 4, reward_fn, episode_steps=T)
     fill(old, data)
     out["torchrl"] = {"sample_ms": timed(old.sample, a.repeats),
                       "first_after_extend_ms": first_after_extend(old, cycle, min(a.repeats, 10))}
