@@ -7,28 +7,29 @@ achieved goals at the future indices, and recomputes the reward on the new goal.
 the same behind TorchRL's replay-buffer interfaces:
 
 - :class:`HindsightSampler` (a ``torchrl.data.replay_buffers.Sampler``) draws, for every run, the
-  transitions' slots and the goal sources' slots; a ``LazyTensorStorage`` of ``[R]`` slots (one
-  transition of every run per slot, as the plain buffer's, ``replay.stack_runs``) holds whole
-  ``T``-step episodes end to end, so transition ``i`` is step ``i % T`` of the episode that starts at
-  ``i - i % T``: no episode boundaries to search;
-- :class:`RunSlotStorage` (a ``LazyTensorStorage``) gathers the sampled transitions of all runs
-  at once (``[R, B]``), one ``index_select`` per entry;
-- :class:`HindsightReplayBuffer` (a ``TensorDictReplayBuffer`` over that storage and sampler) then
-  reads the one entry ``("next", "achieved_goal")`` at the goal sources, writes it as ``desired_goal`` and recomputes the
-  env reward with ``reward_fn`` (the env's own ``compute_reward``).
+  transitions' slots and the goal sources' slots; the storage holds ``[R]`` slots (one transition
+  of every run per slot, as the plain buffer's, ``replay.stack_runs``) of whole ``T``-step episodes
+  end to end, so transition ``i`` is step ``i % T`` of the episode that starts at ``i - i % T``: no
+  episode boundaries to search;
+- :class:`RunSlotStorage` (a ``LazyTensorStorage``) gathers the sampled transitions of all runs at
+  once (``[R, B]``), one ``index_select`` per entry;
+- :class:`HindsightReplayBuffer` (a ``TensorDictReplayBuffer`` over that storage and sampler) reads
+  the one entry ``("next", "achieved_goal")`` at the goal sources, writes it as ``desired_goal`` and
+  recomputes the env reward with ``reward_fn`` (the env's own ``compute_reward``).
 
 The relabelling is that of torchrl's ``HERReplayBuffer`` as
-:class:`~srs_torchrl.training.hindsight.HindsightReplay` uses it, draw for draw: run by run, the same
-calls of the generator in the same order, so the same seed gives the same batches
-(``tests/test_her_sampler.py`` checks that, and the distribution itself with chi-square tests): slots uniform with replacement over the stored
-transitions; the first ``int(B * her_ratio)`` of each run's ``B`` relabelled (a fixed count, as
-``HERReplayBuffer``; Baselines draws the count binomially, with the same mean); ``future``: the goal
-is the next achieved goal of a transition ``t' = t + floor(U * (T - t))`` in ``[t, T - 1]``, i.e.
-``ag_{t+1..T}`` (Baselines' ``future_t``); ``final``: ``ag_T``; ``episode``: any ``ag_{1..T}`` of
-the episode. What the batch keeps is the same too: a stored shaping term ``("next", "shaping")``
-rides along untouched (``replay.sample_batch`` then rebuilds ``r = r_env' + F``).
+:class:`~srs_torchrl.training.hindsight.HindsightReplay` uses it, draw for draw: run by run, the
+same calls of the generator in the same order, so the same seed gives the same batches
+(``tests/test_her_sampler.py`` checks that, and the distribution with chi-square tests). Slots are
+uniform with replacement over the stored transitions; the first ``int(B * her_ratio)`` of each
+run's ``B`` are relabelled (a fixed count, as ``HERReplayBuffer``; Baselines draws it binomially,
+with the same mean); ``future``: the goal is the next achieved goal of a transition
+``t' = t + floor(U * (T - t))`` in ``[t, T - 1]``, i.e. ``ag_{t+1..T}`` (Baselines' ``future_t``);
+``final``: ``ag_T``; ``episode``: any ``ag_{1..T}`` of the episode. What the batch keeps is the same
+too: a stored shaping term ``("next", "shaping")`` rides along untouched (``replay.sample_batch``
+then rebuilds ``r = r_env' + F``).
 
-The buffer is an ordinary ``TensorDictReplayBuffer`` (``LazyTensorStorage``, round-robin writer),
+The buffer is an ordinary ``TensorDictReplayBuffer`` (a ``LazyTensorStorage``, round-robin writer),
 so :class:`~srs_torchrl.training.buffer_checkpoint.BufferCheckpoint` saves it incrementally, and its
 draws come from torch's global generator (or the buffer's ``generator``): a checkpoint's RNG state
 makes a resumed job draw the same batches.

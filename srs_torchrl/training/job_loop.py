@@ -6,7 +6,8 @@ opens its state (or restores a checkpoint), advances one unit at a time (a batch
 block of them; a cycle or an epoch's end) and says where it may be checkpointed. The loop
 checkpoints every ``checkpointer.interval_s`` seconds and on a stop signal (SIGINT, SIGTERM,
 SIGUSR2: ``checkpoint.STOP_SIGNALS``; then raises :class:`Interrupted`), and on a
-:class:`NonFiniteError` says what is left: the last checkpoint, written before the bad value. The learned potential is saved and restored here too.
+:class:`NonFiniteError` says what is left: the last checkpoint, written before the bad value. The
+learned potential is saved and restored here too.
 """
 from __future__ import annotations
 

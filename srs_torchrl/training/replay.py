@@ -11,13 +11,11 @@ from srs_torchrl.shaping import SubgoalShaping
 from srs_torchrl.training.her_sampler import HindsightReplayBuffer, relabelled_inputs
 from srs_torchrl.training.hindsight import HindsightReplay
 
-__all__ = ["GOAL_KEYS", "HER_SAMPLERS", "NORM_GOALS", "STORED_KEYS", "is_hindsight", "make_hindsight_buffer",
+__all__ = ["GOAL_KEYS", "HER_SAMPLERS", "STORED_KEYS", "is_hindsight", "make_hindsight_buffer",
            "make_replay_buffer", "recompute_shaping", "sample_batch", "stack_runs", "store_rollouts"]
 
 #: ``agent.her_sampler``: ``index`` (:class:`HindsightReplayBuffer`) | ``torchrl`` (:class:`HindsightReplay`).
 HER_SAMPLERS = ("index", "torchrl")
-#: ``agent.norm_goals``: the goals the normaliser sees under HER.
-NORM_GOALS = ("relabelled", "stored")
 
 #: What a replay transition keeps (the subgoal entries only when the env is shaped).
 STORED_KEYS = ("observation", "action", "subgoal_count", "subgoal_node", "subgoal_potential",
@@ -36,21 +34,20 @@ def make_replay_buffer(size: int, batch_size: int) -> ReplayBuffer:
     return ReplayBuffer(storage=LazyTensorStorage(int(size)), batch_size=int(batch_size))
 
 
-def make_hindsight_buffer(agent, runs: int, gym_id: str, episode_steps: int):
-    """The hindsight replay ``agent`` (the ``agent`` config: ``her``, ``replay_k``, ``her_sampler``,
-    ``buffer_size``, ``batch_size``) asks for, its rewards by the env's ``compute_reward``."""
+def make_hindsight_buffer(spec, runs: int):
+    """The hindsight replay a Fetch job's spec (``domains.fetch.spec.DDPGSpec``: ``her``, ``replay_k``,
+    ``her_sampler``, ``buffer_size``, ``batch_size``) asks for, for ``runs`` learnings, its rewards
+    by the env's ``compute_reward``."""
     from srs_torchrl.envs.fetch import FetchRewardFn
 
-    if agent.her_sampler not in HER_SAMPLERS:
-        raise ValueError(f"agent.her_sampler={agent.her_sampler!r}: expected one of {HER_SAMPLERS}")
-    if agent.norm_goals not in NORM_GOALS:
-        raise ValueError(f"agent.norm_goals={agent.norm_goals!r}: expected one of {NORM_GOALS}")
-    reward_fn = FetchRewardFn(gym_id)
-    if agent.her_sampler == "torchrl":
-        return HindsightReplay(runs, agent.buffer_size, agent.batch_size, agent.her, agent.replay_k, reward_fn,
-                               episode_steps=episode_steps)
-    return HindsightReplayBuffer(reward_fn, runs, agent.buffer_size, agent.batch_size, agent.her, agent.replay_k,
-                                 episode_steps)
+    if spec.her_sampler not in HER_SAMPLERS:
+        raise ValueError(f"agent.her_sampler={spec.her_sampler!r}: expected one of {HER_SAMPLERS}")
+    reward_fn = FetchRewardFn(spec.gym_id)
+    if spec.her_sampler == "torchrl":
+        return HindsightReplay(runs, spec.buffer_size, spec.batch_size, spec.her, spec.replay_k, reward_fn,
+                               episode_steps=spec.max_steps)
+    return HindsightReplayBuffer(reward_fn, runs, spec.buffer_size, spec.batch_size, spec.her, spec.replay_k,
+                                 spec.max_steps)
 
 
 def is_hindsight(buffer) -> bool:

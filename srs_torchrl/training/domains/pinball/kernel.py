@@ -44,7 +44,7 @@ from srs_torchrl.envs.pinball import executed_action_one, pinball_reward_one
 from srs_torchrl.envs.pinball_numba import ball_step
 from srs_torchrl.jit import njit, numba_available
 from srs_torchrl.shaping.achievers import radius_hit_one
-from srs_torchrl.shaping.potentials import POTENTIAL_KINDS, potential_one
+from srs_torchrl.shaping.potentials import potential_one
 from srs_torchrl.shaping.transform import advance_one, may_count_one, shaping_term_one
 from srs_torchrl.training.domains.pinball.arrays import (  # noqa: F401  (the kernel's argument types)
     ACDraws, ACLoop, FourierStart, PinballPhysics, RadiusShaping,
@@ -58,7 +58,8 @@ __all__ = ["block_steps", "ac_block", "numba_kernel_unsupported", "start_actions
            "ACDraws", "PinballPhysics", "RadiusShaping", "FourierStart", "LinearACRates"]
 
 #: Error codes the kernel reports (0: none): the NaN stop's value names.
-ERROR_NAMES = {1: "reward", 2: "td_error", 3: "actor logits"}  # 3: the actor's weights are not finite
+#: 4: the weights, made non-finite by the update of the step before (named as the Collector engine names them).
+ERROR_NAMES = {1: "reward", 2: "td_error", 3: "actor logits", 4: "learner parameter after the update"}
 #: Run-steps per block (about): K = clamp(BLOCK_WORK // runs, MIN_K, MAX_K).
 BLOCK_WORK, MIN_K, MAX_K = 65536, 32, 4096
 
@@ -83,14 +84,13 @@ def numba_kernel_unsupported(engine) -> str | None:
         return "a CUDA job (the numba kernel runs on CPU)"
     if engine.theta.dtype != torch.float32 or engine.w.dtype != torch.float32:
         return "weights other than float32"
-    sh = engine.shaping
-    if sh is not None:
-        from srs_torchrl.shaping.achievers import RadiusAchiever
-
-        if type(sh.achiever) is not RadiusAchiever:
+    sh, spec = engine.shaping, engine.spec.shaping
+    if spec is not None:
+        if spec.achiever != "radius":
             return f"the {type(sh.achiever).__name__} (the numba kernel implements the radius achiever)"
-        if type(sh.potential).__name__ not in POTENTIAL_KINDS:
-            return f"the {type(sh.potential).__name__} (the numba kernel implements {sorted(POTENTIAL_KINDS)})"
+        if spec.kind is None:
+            return (f"shaping.potential={spec.potential!r} shaping.variant={spec.variant!r} (the numba kernel "
+                    "implements the fixed potentials)")
         if sh.num_subgoals > 62:
             return "more than 62 subgoals"
     return None
@@ -204,6 +204,20 @@ def _first_nonfinite(shaped, td, lg_s):  # pragma: no cover - compiled
 
 
 @njit
+def _first_nonfinite_weight(th, wv):  # pragma: no cover - compiled
+    """The first non-finite weight of one run (the actor's, then the critic's, in memory order), or ``(False, 0.0)``."""
+    for f in range(th.shape[0]):
+        for b in range(th.shape[1]):
+            if not math.isfinite(th[f, b]):
+                return True, th[f, b]
+    for f in range(wv.shape[0]):
+        for b in range(wv.shape[1]):
+            if not math.isfinite(wv[f, b]):
+                return True, wv[f, b]
+    return False, 0.0
+
+
+@njit
 def ac_block(K, budget, lp, rc, dr, phys, sh, basis, rates, log, out):  # pragma: no cover - compiled
     """``K`` env steps (fewer where a run gets its budget) of every run ``lp.idx[i]``, in place.
 
@@ -245,7 +259,7 @@ def ac_block(K, budget, lp, rc, dr, phys, sh, basis, rates, log, out):  # pragma
                 break
             # -- the env step: noise, physics, reward, time limit --------------------------------
             u = dr.u_noise[ri, j] if phys.noise > 0.0 else 1.0
-            rand = dr.rand_act[ri, j] if phys.noise > 0.0 else 0
+            rand = dr.rand_act[ri, j] if u < phys.noise else 0
             qx, qy, qvx, qvy, reached, reward = _env_step(phys, px, py, vx, vy, act, u, rand)
             st += 1
             truncated = (not reached) and phys.max_steps > 0 and st >= phys.max_steps
@@ -268,7 +282,14 @@ def ac_block(K, budget, lp, rc, dr, phys, sh, basis, rates, log, out):  # pragma
             v_next = _linear(fnext, wv, a_prime if rates.paper else 0)
             code, bad = _first_nonfinite(shaped, td0_target_one(shaped, v_next, reached, rates.gamma) - value, lg_s)
             if code != 0:
-                limit = record_failure(out, code, ri, j, bad)
+                # Weights made non-finite by the update of step j - 1 show here, in this step's
+                # logits or TD error: the failure is that update's (the Collector engine checks
+                # the weights after each update), so it is named at step j - 1.
+                weights_bad, w_bad = _first_nonfinite_weight(th, wv)
+                if weights_bad:
+                    limit = record_failure(out, 4, ri, j - 1, w_bad)
+                else:
+                    limit = record_failure(out, code, ri, j, bad)
                 break
             td = ac_update(th, wv, ph, act, a_prime, lg_s, tmp, value, v_next, shaped, reached, rates)
             td_sum += abs(td)
