@@ -30,6 +30,11 @@ class Interrupted(Exception):
 
     ``previous`` is the handler that signal had before the job (``signal.SIG_DFL``, Python's
     ``default_int_handler``, or a scheduler's: submitit's requeues the job).
+
+    Examples:
+        >>> e = Interrupted("after 10 env steps", signal.SIGTERM, previous=signal.SIG_DFL)
+        >>> e.exit_code, e.pass_on()  # the default handler is not a function: nothing to pass on
+        (143, None)
     """
 
     def __init__(self, message: str, signum: int = signal.SIGINT, previous=None):
@@ -55,7 +60,14 @@ class NonFiniteError(FloatingPointError):
 
 class StopSignals(list):
     """The stop signals received so far, in order (empty, so false, until one arrives), and
-    ``previous``: the handler each replaced."""
+    ``previous``: the handler each replaced (:func:`catch_stop_signals` yields one).
+
+    Examples:
+        >>> received = StopSignals([signal.SIGUSR2])
+        >>> received.previous = {signal.SIGUSR2: signal.SIG_DFL}
+        >>> str(received.interrupted("in epoch 2 after cycle 3"))
+        'interrupted by SIGUSR2 in epoch 2 after cycle 3'
+    """
 
     previous: dict
 
