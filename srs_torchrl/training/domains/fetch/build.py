@@ -132,15 +132,13 @@ def build_fetch_experiment(cfg: DictConfig) -> OffPolicyExperiment:
     if spec.her == "none":
         buffer = make_replay_buffer(spec.buffer_size, spec.batch_size)
     else:
-        from srs_torchrl.envs.fetch import FetchRewardFn
-        from srs_torchrl.training.hindsight import HindsightReplay
+        from srs_torchrl.training.replay import make_hindsight_buffer
 
-        buffer = HindsightReplay(learnings, spec.buffer_size, spec.batch_size, spec.her, spec.replay_k,
-                                 FetchRewardFn(spec.gym_id), episode_steps=spec.max_steps)
+        buffer = make_hindsight_buffer(spec, learnings)
     return OffPolicyExperiment(env, learnings, w, spec.max_steps, explore, normalizer, loss, actor_opt, critic_opt,
                                updater, buffer, labels, None if box is None else box.series, shaping,
                                None if box is None else describe_box_subgoals(box, seeds), obs_keys=obs_keys,
-                               reseed=cfg.seed if spec.multi_goal else None, spec=spec)
+                               reseed=cfg.seed if spec.multi_goal else None, spec=spec, norm_goals=spec.norm_goals)
 
 
 def describe_box_subgoals(box: BoxSubgoals, task_seeds: list[int]) -> dict:

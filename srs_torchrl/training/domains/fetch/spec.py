@@ -61,6 +61,8 @@ class DDPGSpec:
     test_rollouts: int
     device: str
     shaping: ShapingSpec | None  # None: the base learner
+    her_sampler: str = "index"  # index (training/her_sampler.py) | torchrl (HERReplayBuffer per run)
+    norm_goals: str = "relabelled"  # HER: the normaliser's goals, relabelled (Baselines) | stored
 
 
 def ddpg_spec(cfg: DictConfig) -> DDPGSpec:
@@ -79,6 +81,9 @@ def ddpg_spec(cfg: DictConfig) -> DDPGSpec:
     if ag.her != "none" and ec.goal != "multi":
         raise ValueError(f"agent.her={ag.her!r} relabels goals: it needs env.goal=multi (the single-goal task "
                          f"does not observe its goal); use agent.her=none with env.goal=single")
+    for key, allowed in (("her_sampler", ("index", "torchrl")), ("norm_goals", ("relabelled", "stored"))):
+        if ag[key] not in allowed:
+            raise ValueError(f"agent.{key}={ag[key]!r}: expected one of {allowed}")
     for key in ("actor_lr", "critic_lr"):
         if not float(ag[key]) > 0:
             raise ValueError(f"agent.{key}={ag[key]} must be > 0")
@@ -97,5 +102,6 @@ def ddpg_spec(cfg: DictConfig) -> DDPGSpec:
         random_eps=float(ag.random_eps), buffer_size=int(ag.buffer_size), batch_size=int(ag.batch_size),
         epochs=int(cfg.epochs) if cfg.epochs is not None else 0, cycles=int(ag.cycles),
         rollouts_per_cycle=int(ag.rollouts_per_cycle), batches=int(ag.batches), test_rollouts=int(ag.test_rollouts),
-        device=str(cfg.device), shaping=shaping_spec(cfg, achiever="box"),
+        device=str(cfg.device), shaping=shaping_spec(cfg, achiever="box"), her_sampler=str(ag.her_sampler),
+        norm_goals=str(ag.norm_goals),
     )
