@@ -190,8 +190,8 @@ class EpochJob(Job):
     def engine(self, cfg, x, logger):
         from srs_torchrl.training.offpolicy import OffPolicyTrainer
 
-        ag = cfg.agent
-        return OffPolicyTrainer(x, cfg.epochs, ag.cycles, ag.rollouts_per_cycle, ag.batches, ag.test_rollouts,
+        spec = x.spec
+        return OffPolicyTrainer(x, spec.epochs, spec.cycles, spec.rollouts_per_cycle, spec.batches, spec.test_rollouts,
                                 logger, cfg.progress)
 
     def metadata(self, x) -> dict:
@@ -211,8 +211,7 @@ class EpochJob(Job):
         engine.epoch_log.write_csv(out / "epochs.csv")
         for chunk in (out / "ckpt").rglob("buffer_*.pt"):  # replay memory (GBs at paper scale): a finished job
             chunk.unlink()                                  # cannot be resumed, so it is not needed any more
-        ag = cfg.agent
-        measured = "test_success_rate" if ag.test_rollouts > 0 else "success_rate"
+        measured = "test_success_rate" if x.spec.test_rollouts > 0 else "success_rate"
         rates = engine.epoch_log.matrix(measured, x.runs, cfg.epochs)
         m = cfg.env.metrics
         summary = summarize_success(rates, x.series_labels, list(m.thresholds), m.asymptotic_window)
@@ -255,7 +254,10 @@ def run_job(cfg: DictConfig) -> dict:
     x = build_experiment(cfg)  # bad subgoals, maps, ... fail here, before any output
     checkpointer = Checkpointer(out, cfg.checkpoint_interval_s)
     try:
-        resume_state = checkpointer.load() if cfg.resume is not None else None
+        # job_directory refuses a new job's directory that holds a checkpoint: one here is the job's to resume
+        resume_state = checkpointer.load() if checkpointer.exists() else None
+        if resume_state is not None and cfg.resume != str(out):
+            log.info("resuming the job in %s from its checkpoint (resume=%s)", out, cfg.resume or "auto, submitit")
         if resume_state is None:
             (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
             job.write_inputs(x, cfg, out)
