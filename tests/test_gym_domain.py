@@ -220,3 +220,29 @@ def test_nan_stop(tmp_path):
               "runs=1", "episodes=50", "env.num_envs=2", *QUIET, f"hydra.run.dir={job}")
     assert r.returncode == 2 and "non-finite" in r.stderr and "the learner diverged" in r.stderr, r.stderr[-2000:]
     assert not (job / "summary.json").exists()
+
+
+def test_documented_subgoal_files_through_the_cli(tmp_path):
+    """The subgoal-file format of ``docs/subgoal_files.md`` (regions; DoorKey's predicates) in env=gym."""
+    path = tmp_path / "sf.yaml"
+    path.write_text("subgoals:\n  - {name: start, kind: box, indices: [0], low: [-0.6], high: [-0.4]}\n"
+                    "  - {name: right, kind: box, indices: [0], low: [-0.38], high: [0.6]}\n")
+    job = tmp_path / "job"
+    r = train("env=gym", "env.id=MountainCar-v0", "agent=dqn", "shaping=hsrs", f"shaping.subgoals={path}",
+              "env.max_steps=30", "runs=2", "episodes=2", "env.num_envs=2", "agent.init_random_frames=16", *QUIET,
+              f"hydra.run.dir={job}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert all(int(e["subgoals"]) >= 1 for e in rows(job))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("subgoals:\n  - {name: far, kind: box, indices: [5], low: [0.0], high: [1.0]}\n")
+    r = train("env=gym", "env.id=MountainCar-v0", "agent=dqn", "shaping=hsrs", f"shaping.subgoals={bad}", *QUIET,
+              f"hydra.run.dir={tmp_path / 'bad'}")
+    assert r.returncode == 2 and "far" in r.stderr, r.stderr[-2000:]
+    pytest.importorskip("minigrid")
+    from srs_torchrl.envs.minigrid_predicates import __file__ as _  # noqa: F401  (the shipped predicates)
+
+    job = tmp_path / "doorkey"
+    r = train("env=doorkey", "shaping=hsrs", "shaping.subgoals=srs_torchrl/data/doorkey/human_subgoals.yaml",
+              "runs=1", "episodes=3", "env.num_envs=2", "agent.frames_per_batch=64", *QUIET, f"hydra.run.dir={job}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert len(rows(job)) == 3

@@ -9,7 +9,8 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from srs_torchrl.shaping import Achiever, SubgoalSeries, SubgoalShaping, make_potential
-from srs_torchrl.training.domains.gym.env import check_gym_id, make_gym_env
+from srs_torchrl.shaping.subgoal_file import SubgoalFile
+from srs_torchrl.training.domains.gym.env import check_gym_id, make_gym_env, make_one
 from srs_torchrl.training.domains.gym.learners import LEARNER_CLASSES
 from srs_torchrl.training.domains.gym.spec import GymSpec, gym_spec
 from srs_torchrl.training.domains.gym.subgoals import gym_subgoals
@@ -31,6 +32,7 @@ class GymExperiment:
     series: SubgoalSeries | None = None  # [learnings] one row per learning
     achiever: Achiever | None = None
     shaping_cfg: dict | None = None  # potential, eta, terminal_potential, variant, learned_lr, learned_init
+    subgoals: SubgoalFile | None = None  # the file's subgoals, one row per learning (predicates: the flags)
 
     @property
     def shaped(self) -> bool:
@@ -44,10 +46,12 @@ class GymExperiment:
         s, sl = self.series, slice(run, run + 1)
         row = SubgoalSeries(s.centres[sl], s.successors[sl], s.labels[sl],
                             None if s.requires is None else s.requires[sl]).repeat(n)
+        achiever = self.achiever.rows(torch.full((n,), run, dtype=torch.long))
+        in_key = "observation" if self.subgoals is None else self.subgoals.tensordict_key
         potential = make_potential(sh["potential"], sh["eta"], num_subgoals=row.num_subgoals, groups=1,
                                    lr=sh["learned_lr"], init=sh["learned_init"], variant=sh["variant"])
-        return SubgoalShaping(row, achiever=self.achiever, potential=potential, gamma=self.spec.gamma,
-                              terminal_potential=sh["terminal_potential"])
+        return SubgoalShaping(row, achiever=achiever, potential=potential, gamma=self.spec.gamma,
+                              terminal_potential=sh["terminal_potential"], in_key=in_key)
 
 
 def build_gym_experiment(cfg: DictConfig) -> GymExperiment:
@@ -62,21 +66,25 @@ def build_gym_experiment(cfg: DictConfig) -> GymExperiment:
     shaped = sh.potential != "none"
     if sh.name != "none" and not shaped:
         raise ValueError(f"shaping={sh.name!r} has potential=none: set shaping.potential to counter, naive or learned")
-    series = achiever = None
+    series = achiever = subgoals = None
     learnings = int(cfg.runs)
     if shaped:
-        series, achiever = gym_subgoals(cfg)
-        series = series.repeat(cfg.runs)  # each series cfg.runs times, series-major
+        one = make_one(gym_spec(cfg, 1))
+        try:
+            subgoals = gym_subgoals(cfg, one.observation_space).repeat(cfg.runs)  # each series cfg.runs times
+        finally:
+            one.close()
+        series, achiever = subgoals.series, subgoals.achiever
         learnings = series.num_series
     labels = torch.full((learnings,), -1, dtype=torch.long) if series is None else series.labels.clone()
     spec = gym_spec(cfg, learnings)
     x = GymExperiment(spec, LEARNER_CLASSES[cfg.agent.name], labels, series, achiever,
                       dict(potential=sh.potential, eta=sh.eta, terminal_potential=sh.terminal_potential,
-                           variant=sh.variant, learned_lr=sh.learned_lr, learned_init=sh.learned_init))
+                           variant=sh.variant, learned_lr=sh.learned_lr, learned_init=sh.learned_init), subgoals)
     # A one-copy probe: the learner must fit the action space, the subgoals the observation.
     probe_spec = GymSpec(**{**spec.__dict__, "num_envs": 1})
     probe = make_gym_env(probe_spec, spec.seed, GymExperiment(probe_spec, x.learner_cls, labels, series, achiever,
-                                                              x.shaping_cfg).shaping_for(0))
+                                                              x.shaping_cfg, subgoals).shaping_for(0), subgoals)
     try:
         x.learner_cls(spec.agent, probe, spec.gamma)
     finally:

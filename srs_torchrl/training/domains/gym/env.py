@@ -67,7 +67,11 @@ def make_one(spec: GymSpec):
     return env
 
 
-def make_gym_env(spec: GymSpec, seed: int, shaping: SubgoalShaping | None = None) -> TransformedEnv:
+def _make_with_predicates(spec: GymSpec, subgoals):
+    return subgoals.wrap_predicates(make_one(spec))
+
+
+def make_gym_env(spec: GymSpec, seed: int, shaping: SubgoalShaping | None = None, subgoals=None) -> TransformedEnv:
     """``spec.num_envs`` copies of the task, seeded ``seed``, with ``StepCounter``, ``shaping`` and ``RewardSum``.
 
     Integer observations (MiniGrid's codes) are cast to float32 and float64 ones converted, so the
@@ -83,11 +87,14 @@ def make_gym_env(spec: GymSpec, seed: int, shaping: SubgoalShaping | None = None
     import gymnasium as gym
 
     check_gym_id(spec.id, spec.imports)
-    fns = [partial(make_one, spec)] * spec.num_envs
+    predicates = subgoals is not None and subgoals.is_predicate  # a file of predicates: their flags in `info`
+    fns = [partial(_make_with_predicates, spec, subgoals) if predicates else partial(make_one, spec)] * spec.num_envs
     mode = gym.vector.AutoresetMode.SAME_STEP
     vec = (gym.vector.SyncVectorEnv(fns, autoreset_mode=mode) if spec.vector == "sync"
            else gym.vector.AsyncVectorEnv(fns, autoreset_mode=mode))
     base = GymWrapper(vec, categorical_action_encoding=True, device=spec.device)
+    if predicates:
+        base.set_info_dict_reader(subgoals.info_reader((spec.num_envs,)))
     base.set_seed(seed)
     transforms = [StepCounter()]
     reward_keys = ["reward"]

@@ -69,13 +69,25 @@ def read_subgoal_yaml(path: str | Path, env_achiever: dict | None = None) -> tup
     return SubgoalSeries.ordered(series, labels=list(range(len(series)))), achiever
 
 
-def gym_subgoals(cfg: DictConfig) -> tuple[SubgoalSeries, Achiever]:
-    """The subgoals ``shaping.subgoals`` names for ``env=gym`` (a file; nothing is shipped)."""
+def gym_subgoals(cfg: DictConfig, observation_space=None):
+    """The subgoals ``shaping.subgoals`` names for ``env=gym``: a :class:`SubgoalFile` of the documented
+    format (``docs/subgoal_files.md``: regions or predicates, checked against ``observation_space``),
+    or ``(series, achiever)`` of the earlier minimal format (a top-level ``achiever``)."""
     source = cfg.shaping.subgoals
     if source in ("human", "random", "generate"):
         raise ValueError(f"shaping.subgoals={source}: env=gym has no shipped or generated subgoals; give "
                          f"shaping.subgoals=<file.yaml> (docs/own_task.md), or shaping=none")
+    path = Path(source)
+    if path.is_file() and path.suffix != ".json":
+        doc = yaml.safe_load(path.read_text())
+        if isinstance(doc, dict) and "achiever" not in doc:
+            from srs_torchrl.shaping.subgoal_file import load_subgoal_file
+
+            return load_subgoal_file(path, observation_space)
     env_achiever = {k: cfg.env.achiever[k] for k in ("kind", "radius", "half_widths", "indices")}
     env_achiever = {k: (list(v) if hasattr(v, "__len__") and not isinstance(v, str) else v)
                     for k, v in env_achiever.items()}
-    return read_subgoal_yaml(source, env_achiever)
+    series, achiever = read_subgoal_yaml(source, env_achiever)
+    from srs_torchrl.shaping.subgoal_file import SubgoalFile
+
+    return SubgoalFile(series, achiever, None, [], [[] for _ in range(series.num_series)], str(source))

@@ -55,7 +55,7 @@ class GymTrainer(LoopSteps):
         spec = self.x.spec
         seed = run_seed(spec.seed, r)
         torch.manual_seed(seed)
-        env = make_gym_env(spec, seed, self.x.shaping_for(r))
+        env = make_gym_env(spec, seed, self.x.shaping_for(r), self.x.subgoals)
         self.learner = self.x.learner_cls(spec.agent, env, spec.gamma)
         n = spec.num_envs
         frames = math.ceil(self.learner.frames_per_batch / n) * n
