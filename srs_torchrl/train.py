@@ -35,7 +35,8 @@ def main(cfg: DictConfig) -> float:
         print(f"interrupted: {e}", file=sys.stderr)
         e.pass_on()  # in a submitit job, SIGUSR2's own handler: it requeues the job (which then resumes)
         sys.exit(e.exit_code)  # 130 after Ctrl-C, 143 after SIGTERM
-    return summary["asymptotic_steps" if "asymptotic_steps" in summary else "asymptotic_success_rate"]["mean"]
+    # the job's asymptotic measure (steps, success_rate; a Gymnasium task's return or success)
+    return next(v["mean"] for k, v in summary.items() if k.startswith("asymptotic_") and isinstance(v, dict))
 
 
 run = run_job  # the job as a function: run(cfg) -> summary
