@@ -3,7 +3,7 @@
     python tools/publish_results.py --report /tmp/report --folder fourrooms_authors JOB [JOB ...]
 
 Writes the report's ``report.md`` and CSV tables, its figures unless ``--no-figures``, and per job
-``jobs/<name>/config.yaml``, ``subgoals.csv`` (when the job has one) and ``summary.json.gz``
+``jobs/<name>/config.yaml``, ``subgoals.csv`` or ``subgoals.yaml`` (when the job has one) and ``summary.json.gz``
 (compact JSON, gzip level 9, mtime 0 so that the same summary gives the same bytes).
 ``report.json`` is never copied (the report rewrites it; docs/results stays under 5 MB). The
 folder's README.md is kept; every other file of the folder is replaced.
@@ -34,8 +34,9 @@ def publish(report: Path, folder: Path, jobs: list[Path], figures: bool = True) 
         dst = folder / "jobs" / name
         dst.mkdir()
         shutil.copy(job / "config.yaml", dst / "config.yaml")
-        if (job / "subgoals.csv").is_file():
-            shutil.copy(job / "subgoals.csv", dst / "subgoals.csv")
+        for subgoals in ("subgoals.csv", "subgoals.yaml"):  # (the Gymnasium jobs write their file as YAML)
+            if (job / subgoals).is_file():
+                shutil.copy(job / subgoals, dst / subgoals)
         summary = json.loads((job / "summary.json").read_text())
         with gzip.GzipFile(dst / "summary.json.gz", "wb", compresslevel=9, mtime=0) as g:
             g.write(json.dumps(summary, separators=(",", ":")).encode())
