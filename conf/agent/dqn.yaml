@@ -6,7 +6,8 @@
 # 250000 frames (EGreedyModule stepped by the frames of each batch), hard_update_freq 50:
 # HardUpdate(value_network_update_interval=50) stepped after every gradient step, as here (TorchRL's
 # HardUpdate copies on every 51st call, in the example too). The example is plain DQN (DQNLoss's
-# default, double_dqn=false); double_dqn=true gives Double DQN. Its optim.max_grad_norm: 10 is never read
+# default); this preset is Double DQN (double_dqn=true, the learner the package names), and
+# double_dqn=false gives the example exactly. Its optim.max_grad_norm: 10 is never read
 # by dqn_cartpole.py (no clipping), hence null. frames_per_batch is rounded up to a multiple of
 # env.num_envs (env=gym's 8 copies: 16 frames, 1.6 gradient steps per batch on average).
 #   python -m srs_torchrl.train env=gym env.id=CartPole-v1 agent=dqn
@@ -18,7 +19,7 @@ name: dqn
 gamma: 0.99
 lr: 2.5e-4
 hidden: [120, 84]
-double_dqn: false
+double_dqn: true     # the example: false (see above)
 buffer_size: 10000
 batch_size: 128
 frames_per_batch: 10     # env steps of all copies per collector batch
