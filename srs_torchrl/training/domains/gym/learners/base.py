@@ -2,11 +2,11 @@
 from __future__ import annotations
 
 import torch
-from torchrl.data import Bounded, Categorical, OneHot
+from torchrl.data import Bounded, Categorical, LazyTensorStorage, OneHot, TensorDictReplayBuffer
 
 from srs_torchrl.training.checkpoint import NonFiniteError
 
-__all__ = ["GymLearner", "action_kind", "obs_dim"]
+__all__ = ["GymLearner", "ReplayLearner", "action_kind", "obs_dim"]
 
 
 def obs_dim(env) -> int:
@@ -69,3 +69,49 @@ class GymLearner:
         if clip is not None:
             torch.nn.utils.clip_grad_norm_(params, clip)
         optimizer.step()
+
+
+class ReplayLearner(GymLearner):
+    """An off-policy learner (DQN, SAC): each collected batch goes into a replay buffer; after
+    ``init_random_frames`` frames, ``utd`` gradient steps per collected frame on ``batch_size``
+    samples, each followed by the target network's update (``self.target.step()``).
+
+    Subclasses build ``loss``, ``optimizer`` and ``target``, call :meth:`init_replay`, and say in
+    :meth:`losses` which terms of the loss's output one gradient step minimises (their sum) and logs.
+
+    Examples:
+        >>> # see DQNLearner and SACLearner
+    """
+
+    what = "loss"  # the NaN stop's name of the minimised loss
+
+    def init_replay(self, agent: dict) -> None:
+        for key in ("lr", "batch_size", "buffer_size", "frames_per_batch"):
+            if not agent[key] > 0:
+                raise ValueError(f"agent.{key}={agent[key]}: expected > 0")
+        self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(agent["buffer_size"]),
+                                             batch_size=agent["batch_size"])
+        self.frames_per_batch = int(agent["frames_per_batch"])
+        self.init_random_frames = int(agent["init_random_frames"])
+        self._frames, self._owed = 0, 0.0
+
+    def losses(self, out) -> dict[str, torch.Tensor]:
+        raise NotImplementedError
+
+    def update(self, batch) -> dict[str, float]:
+        flat = batch.detach().reshape(-1)
+        self.buffer.extend(flat)
+        self._frames += flat.numel()
+        if self._frames < max(self.init_random_frames, self.agent["batch_size"]):
+            return {}
+        self._owed += self.agent["utd"] * flat.numel()
+        sums, n = {}, 0
+        while self._owed >= 1.0:
+            self._owed -= 1.0
+            losses = self.losses(self.loss(self.buffer.sample()))
+            self.gradient_step(sum(losses.values()), self.loss.parameters(), self.optimizer, self.what)
+            self.target.step()
+            for k, v in losses.items():
+                sums[k] = sums.get(k, 0.0) + v.item()
+            n += 1
+        return {k: v / n for k, v in sums.items()} if n else {}

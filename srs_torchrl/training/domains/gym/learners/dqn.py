@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import torch
 from tensordict.nn import TensorDictSequential
-from torchrl.data import Composite, LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data import Composite
 from torchrl.modules import MLP, EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
-from srs_torchrl.training.domains.gym.learners.base import GymLearner, action_kind, obs_dim
+from srs_torchrl.training.domains.gym.learners.base import ReplayLearner, action_kind, obs_dim
 
 __all__ = ["DQNLearner"]
 
 
-class DQNLearner(GymLearner):
+class DQNLearner(ReplayLearner):
     """DQN (double by default) with epsilon-greedy annealing over a Discrete action space.
 
     Each collected batch goes into the replay buffer; after ``init_random_frames`` random frames,
@@ -34,6 +34,7 @@ class DQNLearner(GymLearner):
     """
 
     name = "dqn"
+    what = "DQN loss"
 
     def __init__(self, agent: dict, env, gamma: float):
         super().__init__(agent, env, gamma)
@@ -41,9 +42,7 @@ class DQNLearner(GymLearner):
         if kind != "discrete":
             raise ValueError("agent=dqn needs a Discrete action space; this env's actions are continuous: use "
                              "agent=sac or agent=ppo")
-        for key in ("lr", "batch_size", "buffer_size", "frames_per_batch"):
-            if not agent[key] > 0:
-                raise ValueError(f"agent.{key}={agent[key]}: expected > 0")
+        self.init_replay(agent)
         spec = env.action_spec_unbatched
         mlp = MLP(in_features=obs_dim(env), out_features=n, num_cells=list(agent["hidden"]),
                   activation_class=torch.nn.ReLU)
@@ -61,27 +60,9 @@ class DQNLearner(GymLearner):
         else:
             raise ValueError(f"agent.target_update={agent['target_update']!r}: expected hard or soft")
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=agent["lr"])
-        self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(agent["buffer_size"]),
-                                             batch_size=agent["batch_size"])
-        self.frames_per_batch = int(agent["frames_per_batch"])
-        self.init_random_frames = int(agent["init_random_frames"])
-        self._frames, self._owed = 0, 0.0
 
     def after_batch(self, frames: int) -> None:
         self.greedy.step(frames)
 
-    def update(self, batch) -> dict[str, float]:
-        flat = batch.detach().reshape(-1)
-        self.buffer.extend(flat)
-        self._frames += flat.numel()
-        if self._frames < max(self.init_random_frames, self.agent["batch_size"]):
-            return {}
-        self._owed += self.agent["utd"] * flat.numel()
-        total, n = 0.0, 0
-        while self._owed >= 1.0:
-            self._owed -= 1.0
-            out = self.loss(self.buffer.sample())
-            self.gradient_step(out["loss"], self.loss.parameters(), self.optimizer, "DQN loss")
-            self.target.step()
-            total, n = total + out["loss"].item(), n + 1
-        return {"loss": total / n} if n else {}
+    def losses(self, out) -> dict[str, torch.Tensor]:
+        return {"loss": out["loss"]}

@@ -3,16 +3,15 @@ a replay buffer and ``SoftUpdate`` (the loop of TorchRL's ``sota-implementations
 from __future__ import annotations
 
 import torch
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.objectives import SACLoss, SoftUpdate
 
-from srs_torchrl.training.domains.gym.learners.base import GymLearner, action_kind
+from srs_torchrl.training.domains.gym.learners.base import ReplayLearner, action_kind
 from srs_torchrl.training.domains.gym.learners.nets import make_action_value, make_actor
 
 __all__ = ["SACLearner"]
 
 
-class SACLearner(GymLearner):
+class SACLearner(ReplayLearner):
     """SAC over a Box action space, with a learned temperature (``alpha``).
 
     Examples:
@@ -27,15 +26,14 @@ class SACLearner(GymLearner):
     """
 
     name = "sac"
+    what = "SAC loss"
 
     def __init__(self, agent: dict, env, gamma: float):
         super().__init__(agent, env, gamma)
         if action_kind(env)[0] != "continuous":
             raise ValueError("agent=sac needs a Box action space; this env's actions are discrete: use agent=dqn "
                              "or agent=ppo")
-        for key in ("lr", "batch_size", "buffer_size", "frames_per_batch"):
-            if not agent[key] > 0:
-                raise ValueError(f"agent.{key}={agent[key]}: expected > 0")
+        self.init_replay(agent)
         if not 0.0 <= agent["polyak"] < 1.0:
             raise ValueError(f"agent.polyak={agent['polyak']}: expected a value in [0, 1)")
         self.policy = make_actor(env, agent["hidden"], torch.nn.ReLU)
@@ -48,27 +46,6 @@ class SACLearner(GymLearner):
         # One Adam over actor, critics and alpha: SACLoss detaches what each term must not move,
         # so this equals three optimisers of the same learning rate (the sota script's).
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=agent["lr"])
-        self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(agent["buffer_size"]),
-                                             batch_size=agent["batch_size"])
-        self.frames_per_batch = int(agent["frames_per_batch"])
-        self.init_random_frames = int(agent["init_random_frames"])
-        self._frames, self._owed = 0, 0.0
 
-    def update(self, batch) -> dict[str, float]:
-        flat = batch.detach().reshape(-1)
-        self.buffer.extend(flat)
-        self._frames += flat.numel()
-        if self._frames < max(self.init_random_frames, self.agent["batch_size"]):
-            return {}
-        self._owed += self.agent["utd"] * flat.numel()
-        sums, n = {}, 0
-        while self._owed >= 1.0:
-            self._owed -= 1.0
-            out = self.loss(self.buffer.sample())
-            losses = {k: v for k, v in out.items() if k.startswith("loss_")}
-            self.gradient_step(sum(losses.values()), self.loss.parameters(), self.optimizer, "SAC loss")
-            self.target.step()
-            for k, v in losses.items():
-                sums[k] = sums.get(k, 0.0) + v.item()
-            n += 1
-        return {k: v / n for k, v in sums.items()} if n else {}
+    def losses(self, out) -> dict[str, torch.Tensor]:
+        return {k: v for k, v in out.items() if k.startswith("loss_")}
