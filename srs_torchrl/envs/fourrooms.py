@@ -12,7 +12,7 @@ from torchrl.envs import EnvBase
 
 from srs_torchrl.jit import njit
 
-__all__ = ["FOURROOMS_LAYOUT", "FourRoomsEnv", "parse_layout", "fourrooms_move", "fourrooms_move_one", "sutton_slip_draws"]
+__all__ = ["FOURROOMS_LAYOUT", "FourRoomsEnv", "parse_layout", "resolve_goal", "fourrooms_move", "fourrooms_move_one", "sutton_slip_draws"]
 
 #: The paper's 13 x 13 layout (``w`` = wall); free cells are numbered row-major from 0.
 FOURROOMS_LAYOUT = """\
@@ -34,6 +34,11 @@ wwwwwwwwwwwww"""
 ACTION_OFFSETS = ((1, 0), (0, 1), (-1, 0), (0, -1))
 
 SLIP_MODES = ("sutton", "uniform_neighbour")
+
+
+def resolve_goal(n_states: int, goal: int | None) -> int:
+    """The goal cell of a layout with ``n_states`` free cells: ``goal``, or the last free cell when None."""
+    return n_states - 1 if goal is None else int(goal)
 
 
 def parse_layout(layout: str) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -170,7 +175,7 @@ class FourRoomsEnv(EnvBase):
         super().__init__(device=device, batch_size=torch.Size(batch_size))
         cells, table, grid = parse_layout(layout)
         n_states = cells.shape[0]
-        goal = n_states - 1 if goal is None else goal
+        goal = resolve_goal(n_states, goal)
         for name, value in (("start", start), ("goal", goal)):
             if not 0 <= value < n_states:
                 raise ValueError(

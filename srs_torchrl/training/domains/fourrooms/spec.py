@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from omegaconf import DictConfig
 
-from srs_torchrl.envs.fourrooms import parse_layout
+from srs_torchrl.envs.fourrooms import parse_layout, resolve_goal
 from srs_torchrl.training.domains.checks import EpisodeSpec, episode_fields
 from srs_torchrl.training.domains.fourrooms.env import layout_text
 
@@ -27,12 +27,12 @@ class FourRoomsSpec(EpisodeSpec):
     slip_mode: str
     goal_reward: float
     start: int
-    goal: int  # resolved: env.goal, or the layout's last free cell when it is null (FourRoomsEnv's rule)
+    goal: int  # resolved by envs.fourrooms.resolve_goal, as FourRoomsEnv resolves it
 
 
 def fourrooms_spec(cfg: DictConfig, n_envs: int) -> FourRoomsSpec:
     ag, env = cfg.agent, cfg.env
-    goal = parse_layout(layout_text(env))[0].shape[0] - 1 if env.goal is None else int(env.goal)
+    goal = resolve_goal(parse_layout(layout_text(env))[0].shape[0], env.goal)  # FourRoomsEnv's rule
     return FourRoomsSpec(**episode_fields(cfg, n_envs), temperature=float(ag.temperature), target=str(ag.target),
                          slip=float(env.slip), slip_mode=str(env.slip_mode), goal_reward=float(env.goal_reward),
                          start=int(env.start), goal=goal)
