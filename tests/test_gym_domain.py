@@ -172,7 +172,7 @@ def test_resume_after_ctrl_c_gives_the_uninterrupted_outputs(tmp_path):
 
 @pytest.mark.parametrize("overrides", [
     ["env=gym", "env.id=CartPole-v1"], ["env=gym", "env.id=CartPole-v1", "agent=dqn"], ["env=cartpole"],
-    ["env=doorkey"], ["env=doorkey", "agent=dqn"], ["env=mountaincar_continuous"],
+    ["env=doorkey"], ["env=doorkey", "agent=dqn"], ["env=doorkey", "agent=doorkey_dqn"], ["env=mountaincar_continuous"],
     ["env=gym", "env.id=Pendulum-v1", "agent=sac", "+env.kwargs.g=9.81"],
     ["env=gym", "env.id=MountainCar-v0", "agent=dqn", "shaping=nrs", "shaping.subgoals=x.yaml"],
 ])

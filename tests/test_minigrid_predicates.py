@@ -138,3 +138,67 @@ def test_random_doorkey_series_are_seeded_and_run():
     for a in [FORWARD, LEFT, FORWARD, RIGHT] * 5:
         _, _, terminated, truncated, info = env.step(a)
     assert 0 <= info["subgoal_count"] <= 3
+
+
+def test_hsrs_through_the_jobs_vector_env_equals_hand_computed():
+    """The job's own env (two copies in one SyncVectorEnv with SAME_STEP autoreset, stepped as the
+    Collector steps it, ``step_and_maybe_reset``): copy 0 solves DoorKey again and again, copy 1 picks
+    up the key and turns until the time limit. Every shaped reward equals env reward + gamma Phi(s') -
+    Phi(s) with Phi = eta x (key, door, goal achieved in order), Phi = 0 after the goal, the count
+    carried through a truncation's last step and 0 again in each new episode."""
+    from hydra import compose, initialize_config_dir
+
+    from srs_torchrl.config import register_configs
+    from srs_torchrl.config_dir import CONF_DIR
+    from srs_torchrl.training.domains.gym.build import build_gym_experiment
+    from srs_torchrl.training.domains.gym.env import make_gym_env
+
+    register_configs()
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose("config", ["env=doorkey", "shaping=hsrs", f"shaping.subgoals={HUMAN}", "runs=1",
+                                 "env.num_envs=2", "env.max_steps=40"])
+    x = build_gym_experiment(cfg)
+    eta, gamma = float(cfg.shaping.eta), x.spec.gamma
+    env = make_gym_env(x.spec, 0, x.shaping_for(0), x.subgoals)
+    copies = env.base_env._env.envs  # the two gymnasium envs, to plan on
+    td = env.reset()
+    count, todo = [0, 0], [[], []]
+    events = {"goal": 0, "truncated": 0, "new_key": 0}
+    for _ in range(150):
+        actions = []
+        for i, e in enumerate(copies):
+            u = e.unwrapped
+            if not todo[i]:
+                if u.carrying is None:
+                    todo[i] = plan(e, lambda x_, y, d, f: f is not None and f.type == "key") + [PICKUP]
+                elif i == 0 and not any(o.is_open for o in mp._objects(e, "door")):
+                    todo[i] = plan(e, lambda x_, y, d, f: f is not None and f.type == "door") + [TOGGLE]
+                elif i == 0:
+                    todo[i] = plan(e, lambda x_, y, d, f: getattr(u.grid.get(x_, y), "type", None) == "goal")
+                else:
+                    todo[i] = [LEFT]
+            actions.append(todo[i].pop(0))
+        td["action"] = torch.tensor(actions)
+        td, td_next = env.step_and_maybe_reset(td)
+        nxt = td["next"]
+        for i, e in enumerate(copies):
+            term, trunc = bool(nxt["terminated"][i]), bool(nxt["truncated"][i])
+            u = e.unwrapped
+            if term:  # the goal, after the key and the door
+                new = 3
+            elif trunc:  # the copy has reset already: the count of the episode's last state
+                new = count[i]
+            else:
+                new = max(count[i], int(u.carrying is not None) + int(any(o.is_open for o in mp._objects(e, "door"))))
+            phi_next = 0.0 if term else eta * new
+            expected = nxt["env_reward"][i].item() + gamma * phi_next - eta * count[i]
+            assert nxt["reward"][i].item() == pytest.approx(expected, abs=1e-6)
+            assert int(nxt["subgoal_count"][i]) == new
+            events["goal"] += term
+            events["truncated"] += trunc
+            events["new_key"] += new == 1 and count[i] == 0 and (events["goal"] + events["truncated"]) > 0
+            count[i] = 0 if term or trunc else new
+            if term or trunc:
+                todo[i] = []
+        td = td_next
+    assert events["goal"] >= 3 and events["truncated"] >= 2 and events["new_key"] >= 3, events
