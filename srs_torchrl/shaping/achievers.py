@@ -13,6 +13,14 @@ __all__ = ["Achiever", "ExactAchiever", "RadiusAchiever", "BoxAchiever", "FlagAc
            "REGION_KINDS", "make_achiever", "radius_hit_one"]
 
 
+def _contiguous_slice(indices: list[int]) -> slice | None:
+    """``indices`` as a slice when they are consecutive and of one sign, else None."""
+    first, last = indices[0], indices[-1]
+    if indices != list(range(first, last + 1)) or (first < 0 <= last):
+        return None
+    return slice(first, None if last == -1 else last + 1)
+
+
 class Achiever(nn.Module):
     """Base class. ``forward(obs [N, D], centres [N or 1, K, d]) -> [N, K]`` bool.
 
@@ -34,7 +42,20 @@ class Achiever(nn.Module):
         return self
 
     def select(self, obs: torch.Tensor) -> torch.Tensor:
-        return obs if self.indices is None else obs[..., self.indices]
+        """``obs[..., indices]`` (the same values): a slice (a view) when the indices are contiguous,
+        else ``index_select`` with an index tensor, both cached (a Python list indexes slowly)."""
+        if self.indices is None:
+            return obs
+        cache = self.__dict__.get("_select_cache")
+        if cache is None or cache[0] != self.indices:  # built again if ``indices`` is replaced or edited
+            cache = (list(self.indices), _contiguous_slice(self.indices), {})
+            self.__dict__["_select_cache"] = cache
+        if cache[1] is not None:
+            return obs[..., cache[1]]
+        index = cache[2].get(obs.device)
+        if index is None:
+            index = cache[2][obs.device] = torch.tensor(cache[0], dtype=torch.long, device=obs.device)
+        return obs.index_select(-1, index % obs.shape[-1] if min(cache[0]) < 0 else index)
 
     def state_dim(self, obs_dim: int) -> int:
         """How many dims a subgoal centre must have for an observation of ``obs_dim`` dims."""

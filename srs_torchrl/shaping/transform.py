@@ -3,16 +3,16 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs.transforms import Transform
 
-from srs_torchrl.shaping.achievers import Achiever, ExactAchiever
+from srs_torchrl.shaping.achievers import Achiever, BoxAchiever, ExactAchiever
 from srs_torchrl.shaping.learned_potential import LearnedPotential
-from srs_torchrl.shaping.potentials import CounterPotential, Potential
+from srs_torchrl.shaping.potentials import CounterPotential, NaivePotential, NaiveTransitionPotential, Potential
 from srs_torchrl.shaping.series import SubgoalSeries
-from srs_torchrl.jit import njit
+from srs_torchrl.jit import njit, numba_available
 
 __all__ = ["SubgoalShaping", "TERMINAL_POTENTIALS", "advance_subgoals", "advance_one", "initial_subgoal_state",
            "may_count_one", "lookup_step_one", "shaping_term", "shaping_term_one", "subgoal_step"]
@@ -89,7 +89,7 @@ def shaping_term(phi: torch.Tensor, phi_next: torch.Tensor, terminated: torch.Te
         tensor([0.5000])
     """
     if terminal_potential == "zero":
-        phi_next = torch.where(terminated, torch.zeros_like(phi_next), phi_next)
+        phi_next = torch.where(terminated, 0.0, phi_next)  # a float32 +0.0, as zeros_like gave
     return gamma * phi_next - phi
 
 
@@ -201,6 +201,64 @@ def lookup_step_one(tables, row, node, count, obs):  # pragma: no cover - compil
         return new_node, new_count, np.float32(0.0), False
     phi = tables.potential[new_count, new_node, 1 if tables.on_subgoal[row, obs] else 0, 1 if advanced else 0]
     return new_node, new_count, phi, True
+
+
+def _has_cycle(successors: torch.Tensor) -> bool:
+    """Whether the graph of a path series (``[R, V, V]``: node ``v`` to node ``j >= 1``) has a cycle
+    in any row: then a count may grow past the number of subgoals."""
+    edges = successors.clone().bool()
+    edges[..., 0] = False
+    step = edges.to(torch.float32)
+    reach = step
+    for _ in range(edges.shape[-1]):
+        reach = ((reach + reach @ step) > 0).to(torch.float32)
+    return bool(reach.diagonal(dim1=-2, dim2=-1).any())
+
+
+@njit
+def table_step_kernel(obs, cols, box, centres, half_widths, valid, node, count, phi, terminated, reward,
+                      new_node_t, new_count_t, phi_t, row_entries, num_nodes, num_masks, max_count, gamma,
+                      zero_terminal, out_long, out_float):  # pragma: no cover - compiled
+    """One step of :class:`SubgoalShaping` by its lookup tables for an exact or box achiever, all
+    envs in one call (the rule of ``_step``'s torch path, the same arithmetic): the hits of
+    ``obs[:, cols]`` (``|x - c| <= w`` on every dim for a box, ``x == c`` else; ``obs`` already in the
+    dtype of the centres, as the achiever's ``x.to(centres.dtype)``), the hit mask, the tables'
+    ``(new_node, new_count, Phi')``, then ``reward + (gamma * Phi' - Phi)`` in float32 (``Phi' = 0``
+    at a termination when ``zero_terminal``). Writes ``out_long = [new_node, new_count]`` and
+    ``out_float = [Phi', shaped reward]``, each ``[2, n, 1]``; returns False (and stops) where a
+    count or node lies outside the tables (``0..max_count``, ``0..num_nodes - 1``)."""
+    n = obs.shape[0]
+    num_subgoals = centres.shape[1]
+    g32 = np.float32(gamma)
+    for i in range(n):
+        crow = i if centres.shape[0] > 1 else 0
+        hrow = i if half_widths.shape[0] > 1 else 0
+        vrow = i if valid.shape[0] > 1 else 0
+        mask = 0
+        for k in range(num_subgoals):
+            if not valid[vrow, k]:
+                continue
+            hit = True
+            for q in range(cols.shape[0]):
+                if box:
+                    if not abs(obs[i, cols[q]] - centres[crow, k, q]) <= half_widths[hrow, k, q]:
+                        hit = False
+                        break
+                elif obs[i, cols[q]] != centres[crow, k, q]:
+                    hit = False
+                    break
+            if hit:
+                mask |= 1 << k
+        if not (0 <= count[i, 0] <= max_count and 0 <= node[i, 0] < num_nodes):
+            return False
+        index = (count[i, 0] * num_nodes + node[i, 0]) * num_masks + mask + i * row_entries
+        out_long[0, i, 0] = new_node_t[index]
+        out_long[1, i, 0] = new_count_t[index]
+        phi_next = phi_t[index]
+        out_float[0, i, 0] = phi_next
+        end = np.float32(0.0) if (zero_terminal and terminated[i, 0]) else phi_next
+        out_float[1, i, 0] = reward[i, 0] + np.float32(g32 * end - phi[i, 0])
+    return True
 
 
 class SubgoalShaping(Transform):
@@ -426,7 +484,199 @@ class SubgoalShaping(Transform):
     def _state_shape(self, batch: torch.Size) -> torch.Size:
         return torch.Size((*batch, 1))
 
+    #: The most entries of the step table (:meth:`_step_table`); a larger series steps by the general rule.
+    MAX_TABLE_ENTRIES = 1 << 18
+    #: The fixed potentials the step table holds (elementwise functions of their inputs).
+    _TABLE_POTENTIALS = (CounterPotential, NaivePotential, NaiveTransitionPotential)
+
+    def _step_table(self, n: int):
+        """The bookkeeping and ``Phi'`` of a step as flat lookup tables, or None where the step
+        takes the general rule (:func:`subgoal_step`).
+
+        A step's ``(new_node, new_count, Phi')`` is a function of (env row, count, node, hit mask)
+        for an acyclic series (the count stays within ``0..K``) and a fixed, elementwise potential:
+        tabulated here by :func:`advance_subgoals` and the potential's ``forward`` themselves (so
+        the values are theirs), a step is a few tensor ops (``_step``). Cached; built again when
+        the series' buffers, the potential, its ``eta`` or the batch change.
+        """
+        buffers = self._buffers
+        succ, req, valid = buffers["successors"], buffers["requires"], buffers["valid"]
+        pot = self.potential
+        centres, achiever = buffers["centres"], self.achiever
+        hw = getattr(achiever, "half_widths", None)
+        key = (n, succ, succ._version, req, None if req is None else req._version, valid, valid._version, pot,
+               getattr(pot, "eta", None), centres, centres._version, achiever, hw,
+               None if hw is None else hw._version, None if achiever.indices is None else tuple(achiever.indices))
+        cache = self.__dict__.get("_table_cache")
+        if cache is not None and cache[0] == key:
+            return cache[1]
+        self._flat(torch.empty(n, 0), torch.Size([n]))  # the error for a series count that fits no batch
+        table = self._build_step_table(n, succ, req, valid, pot)
+        self.__dict__["_table_cache"] = (key, table)
+        return table
+
+    def _build_step_table(self, n, succ, req, valid, pot):
+        if type(pot) not in self._TABLE_POTENTIALS or succ.device.type != "cpu":
+            return None
+        k, num_nodes = self.num_subgoals, self.max_node + 1
+        masks = 1 << k
+        if req is None and num_nodes != succ.shape[-1]:
+            return None
+        # one table row per env only where the series' graphs differ between envs
+        graph = torch.cat([succ.reshape(succ.shape[0], -1).long()]
+                          + ([] if req is None else [req.reshape(req.shape[0], -1)]), -1)
+        rows = 1 if graph.shape[0] == 1 or bool((graph == graph[:1]).all()) else graph.shape[0]
+        if rows * (k + 1) * num_nodes * masks > self.MAX_TABLE_ENTRIES or (rows != 1 and rows != n):
+            return None
+        if req is None and _has_cycle(succ[:rows]):
+            return None  # a cyclic path: the count may pass K (the tables' range)
+        grid = torch.cartesian_prod(torch.arange(k + 1), torch.arange(num_nodes), torch.arange(masks))
+        count, node, mask = grid[:, 0], grid[:, 1], grid[:, 2]
+        hits = ((mask.unsqueeze(-1) >> torch.arange(k)) & 1).bool()
+        new_node, new_count, phi = [], [], []
+        for r in range(rows):
+            nn_, nc, on = advance_subgoals(hits, node, count, succ[r:r + 1],
+                                           None if req is None else req[r:r + 1])
+            # (a count of K + 1 here comes from a state of count K that may not advance: unreachable)
+            new_node.append(nn_)
+            new_count.append(nc)
+            phi.append(pot(nc, nn_, on, nc != count).reshape(nc.shape))
+        phi = torch.cat(phi)
+        if phi.dtype != torch.float32:
+            return None
+        table = {
+            "new_node": torch.cat(new_node), "new_count": torch.cat(new_count), "phi": phi,
+            "bits": 1 << torch.arange(k, dtype=torch.long), "nodes": num_nodes, "masks": masks,
+            "row_offset": None if rows == 1 else torch.arange(n).reshape(n, 1) * ((k + 1) * num_nodes * masks),
+            "all_valid": bool(valid.all()), "entries": (k + 1) * num_nodes * masks,
+        }
+        table["kernel"] = self._kernel_inputs(table, rows, valid, n)
+        return table
+
+    def _kernel_inputs(self, table, rows, valid, n):
+        """The numpy arguments of :func:`table_step_kernel`, or None for an achiever it does not
+        compute (its rule in the kernel: :class:`ExactAchiever` and :class:`BoxAchiever` only)."""
+        a, centres = self.achiever, self._buffers["centres"]
+        if not numba_available() or type(a) not in (ExactAchiever, BoxAchiever) or centres.device.type != "cpu":
+            return None
+        if centres.dtype not in (torch.float32, torch.float64):
+            return None
+        box = type(a) is BoxAchiever
+        if box:
+            hw = a.half_widths.to(centres.dtype)
+            try:
+                hw = torch.broadcast_to(hw, torch.broadcast_shapes(hw.shape, centres.shape[1:]) if hw.ndim < 3
+                                        else torch.broadcast_shapes(hw.shape, (hw.shape[0], *centres.shape[1:])))
+            except RuntimeError:
+                return None
+            if hw.ndim == 2:
+                hw = hw.unsqueeze(0)
+            if hw.ndim != 3 or hw.shape[0] not in (1, n):
+                return None  # the torch achiever raises its own error
+            hw = hw.contiguous().numpy()
+        else:
+            hw = np.zeros((1, 1, 1), dtype=centres.numpy().dtype)
+        return {"box": box, "centres": centres.contiguous().numpy(), "half_widths": hw,
+                "valid": valid.reshape(valid.shape[0], -1).contiguous().numpy(),
+                "new_node": table["new_node"].numpy(), "new_count": table["new_count"].numpy(),
+                "phi": table["phi"].numpy(), "row_entries": 0 if rows == 1 else table["entries"],
+                "indices": a.indices, "cols": {}}
+
+    def _kernel_step(self, table, obs, node, count, phi, terminated, reward):
+        """``(new_node, new_count, Phi', shaped reward)`` by :func:`table_step_kernel`, or None
+        where its inputs are not of the dtypes it reproduces exactly."""
+        kern = table["kernel"]
+        n = obs.shape[0]
+        cdt = self._buffers["centres"].dtype
+        if reward.dtype != torch.float32 or reward.shape != node.shape or obs.device.type != "cpu":
+            return None
+        obs = obs.reshape(n, -1)
+        if obs.dtype != cdt:
+            obs = obs.to(cdt)  # the achiever's x.to(centres.dtype)
+        cols = kern["cols"].get(obs.shape[1])
+        if cols is None:
+            width = obs.shape[1]
+            picked = list(range(width)) if kern["indices"] is None else [i % width for i in kern["indices"]]
+            if len(picked) != kern["centres"].shape[-1] or (
+                    kern["indices"] is not None and not all(-width <= i < width for i in kern["indices"])):
+                return None  # the torch achiever raises its own error
+            cols = kern["cols"][width] = np.asarray(picked, dtype=np.int64)
+        if not obs.is_contiguous():
+            obs = obs.contiguous()
+        out_long = torch.empty((2, n, 1), dtype=torch.long)
+        out_float = torch.empty((2, n, 1), dtype=torch.float32)
+        ok = table_step_kernel(obs.numpy(), cols, kern["box"], kern["centres"], kern["half_widths"], kern["valid"],
+                               node.numpy(), count.numpy(), phi.numpy(), terminated.numpy(), reward.numpy(),
+                               kern["new_node"], kern["new_count"], kern["phi"], kern["row_entries"],
+                               table["nodes"], table["masks"], self.num_subgoals, self.gamma,
+                               self.terminal_potential == "zero", out_long.numpy(), out_float.numpy())
+        if not ok:
+            return None  # a state outside the tables: the general rule (and its errors)
+        new_node, new_count = out_long.unbind(0)
+        phi_next, shaped = out_float.unbind(0)
+        return new_node, new_count, phi_next, shaped
+
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        batch = next_tensordict.batch_size
+        n = batch.numel()
+        table = self._step_table(n) if self.potential.stationary else None
+        if table is None or len(batch) != 1:
+            return self._step_general(tensordict, next_tensordict)
+        # The same rule as _step_general, by the tables: the hit mask, one index, three lookups, the term.
+        plain = type(tensordict) is TensorDict and type(next_tensordict) is TensorDict
+        keys = (self.node_key, self.count_key, self.potential_key, self.terminated_key, self.reward_key, self.in_key)
+        if plain and all(isinstance(key, str) for key in keys):
+            get, nget = tensordict._get_str, next_tensordict._get_str
+            node, count, phi = get(self.node_key, None), get(self.count_key, None), get(self.potential_key, None)
+            terminated, reward = nget(self.terminated_key, None), nget(self.reward_key, None)
+            obs = nget(self.in_key, None)
+        else:
+            plain = False
+            node, count, phi = (tensordict.get(k, default=None) for k in keys[:3])
+            terminated, reward, obs = (next_tensordict.get(k, default=None) for k in keys[3:])
+        shape = (n, 1)
+        if (node is None or count is None or phi is None or terminated is None or reward is None or obs is None
+                or node.shape != shape or count.shape != shape or phi.shape != shape or terminated.shape != shape
+                or node.dtype != torch.long or count.dtype != torch.long or phi.dtype != torch.float32
+                or terminated.dtype != torch.bool or node.device.type != "cpu"):
+            return self._step_general(tensordict, next_tensordict)
+        out = None if table["kernel"] is None else self._kernel_step(table, obs, node, count, phi, terminated, reward)
+        if out is not None:
+            new_node, new_count, phi_next, shaped = out
+        elif table["kernel"] is not None:
+            return self._step_general(tensordict, next_tensordict)
+        else:
+            hits = self.achiever(obs.reshape(n, -1), self._buffers["centres"])
+            if not table["all_valid"]:
+                hits = hits & self._buffers["valid"]
+            if bool(((count < 0) | (count > self.num_subgoals) | (node < 0) | (node >= table["nodes"])).any()):
+                return self._step_general(tensordict, next_tensordict)  # a state outside the tables
+            index = torch.add(node, count, alpha=table["nodes"])  # (count, node, mask) row-major
+            index = torch.add((hits * table["bits"]).sum(-1, keepdim=True), index, alpha=table["masks"])
+            if table["row_offset"] is not None:
+                index = index + table["row_offset"]
+            new_node, new_count = table["new_node"][index], table["new_count"][index]
+            phi_next = table["phi"][index]
+            shaping = shaping_term(phi, phi_next, terminated, self.gamma, self.terminal_potential)
+            if shaping.shape != reward.shape:
+                shaping = shaping.reshape(reward.shape)
+            shaped = reward + shaping.to(reward.dtype)
+        if plain:
+            put = next_tensordict._set_str  # the values are of the batch's shape and device
+            put(self.env_reward_key, reward, inplace=False, validated=True)
+            put(self.reward_key, shaped, inplace=False, validated=True)
+            put(self.count_key, new_count, inplace=False, validated=True)
+            put(self.node_key, new_node, inplace=False, validated=True)
+            put(self.potential_key, phi_next, inplace=False, validated=True)
+        else:
+            next_tensordict.set(self.env_reward_key, reward)
+            next_tensordict.set(self.reward_key, shaped)
+            next_tensordict.set(self.count_key, new_count)
+            next_tensordict.set(self.node_key, new_node)
+            next_tensordict.set(self.potential_key, phi_next)
+        return next_tensordict
+
+    def _step_general(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         batch = next_tensordict.batch_size
         shape = self._state_shape(batch)
         node = tensordict.get(self.node_key)
