@@ -1,6 +1,6 @@
 """What SubgoalShaping adds to the step time of a TorchRL Collector over 16 Gymnasium env copies.
 
-    python benchmarks/gym_shaping_overhead.py [--num-envs 16] [--frames 32000] [--repeats 5]
+    python benchmarks/gym_shaping_overhead.py [--num-envs 16] [--frames 32000] [--repeats 5] [--transform-alone]
 
 For MountainCar-v0 and MiniGrid-DoorKey-5x5-v0 (flattened 7x7x3 view): the env of a Gymnasium job
 (``make_gym_env``: 16 copies in one ``SyncVectorEnv`` in TorchRL's ``GymWrapper``, ``StepCounter``,
@@ -63,6 +63,24 @@ def per_frame_us(task: str, n: int, frames: int, fpb: int, shaped: bool) -> floa
     return us
 
 
+def transform_alone_us(task: str, n: int, calls: int = 2000) -> float:
+    """``SubgoalShaping._step`` alone on one batched step of ``n`` envs (the input's clone subtracted)."""
+    env = make(task, n, True)
+    shaping = next(t for t in env.transform if isinstance(t, SubgoalShaping))
+    td = env.rand_step(env.reset())
+    root, nxt = td.exclude("next"), td["next"]
+    for _ in range(100):
+        shaping._step(root, nxt.clone(False))
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        shaping._step(root, nxt.clone(False))
+    step = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        nxt.clone(False)
+    return (step - (time.perf_counter() - t0)) / calls * 1e6
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--num-envs", type=int, default=16)
@@ -70,8 +88,16 @@ def main() -> None:
     p.add_argument("--frames-per-batch", type=int, default=1600)
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--tasks", nargs="*", default=list(TASKS))
+    p.add_argument("--transform-alone", action="store_true",
+                   help="time SubgoalShaping._step alone on one batched step instead of the collector")
     a = p.parse_args()
     torch.set_num_threads(1)
+    if a.transform_alone:
+        for task in a.tasks:
+            us = [transform_alone_us(task, a.num_envs) for _ in range(a.repeats)]
+            print(f"{task}: SubgoalShaping._step alone, {a.num_envs} envs, load {os.getloadavg()[0]:.2f}: median "
+                  f"{statistics.median(us):.1f} us per batched step (repeats {', '.join(f'{u:.1f}' for u in us)})")
+        return
     for task in a.tasks:
         plain, shaped = [], []
         for _ in range(a.repeats):

@@ -155,3 +155,19 @@ def test_state_outside_the_tables_takes_the_general_rule(kernel, monkeypatch):
     for key in ref.keys():
         assert torch.equal(out[key], ref[key]), key
     assert out["subgoal_count"].tolist() == [[8]] * N
+
+
+def test_table_follows_new_buffers_and_copies():
+    """A buffer replaced (``.to``, ``load_state_dict`` of new tensors) or a deep copy: the table is built again."""
+    import copy
+
+    t = SubgoalShaping(_series("ordered", False), achiever=BoxAchiever([0.5, 0.25], indices=[1, 2]),
+                       potential=CounterPotential(0.5), gamma=0.9)
+    first = t._step_table(N)
+    t.successors = t.successors.clone()
+    assert t._step_table(N) is not first
+    c = copy.deepcopy(t)
+    obs, term, reward = _inputs(torch.float32, seed=7)
+    for a, b in zip(_run(c, False, obs, term, reward), _run(t, True, obs, term, reward)):
+        for key in b.keys():
+            assert torch.equal(a[key], b[key]), key

@@ -203,6 +203,12 @@ def lookup_step_one(tables, row, node, count, obs):  # pragma: no cover - compil
     return new_node, new_count, phi, True
 
 
+def _same_key(a: tuple, b: tuple) -> bool:
+    """Whether two cache keys match: the same objects (tensors, modules), equal numbers and tuples."""
+    return len(a) == len(b) and all(
+        x is y or (isinstance(x, (int, float, tuple)) and type(x) is type(y) and x == y) for x, y in zip(a, b))
+
+
 def _has_cycle(successors: torch.Tensor) -> bool:
     """Whether the graph of a path series (``[R, V, V]``: node ``v`` to node ``j >= 1``) has a cycle
     in any row: then a count may grow past the number of subgoals."""
@@ -508,7 +514,7 @@ class SubgoalShaping(Transform):
                getattr(pot, "eta", None), centres, centres._version, achiever, hw,
                None if hw is None else hw._version, None if achiever.indices is None else tuple(achiever.indices))
         cache = self.__dict__.get("_table_cache")
-        if cache is not None and cache[0] == key:
+        if cache is not None and _same_key(cache[0], key):
             return cache[1]
         self._flat(torch.empty(n, 0), torch.Size([n]))  # the error for a series count that fits no batch
         table = self._build_step_table(n, succ, req, valid, pot)
