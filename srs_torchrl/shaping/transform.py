@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs.transforms import Transform
@@ -378,8 +378,10 @@ class SubgoalShaping(Transform):
     @property
     def reset_key(self) -> NestedKey:
         parent = self.parent
-        if parent is not None and parent._filtered_reset_keys:
-            return parent._filtered_reset_keys[0]
+        # the first of the env's reset keys (sorted by depth: the root's, where the env has one)
+        reset_keys = None if parent is None else parent.reset_keys
+        if reset_keys:
+            return reset_keys[0]
         return "_reset"
 
     def _flat(self, value: torch.Tensor, batch: torch.Size) -> torch.Tensor:
@@ -505,11 +507,12 @@ class SubgoalShaping(Transform):
         the values are theirs), a step is a few tensor ops (``_step``). Cached; built again when
         the series' buffers, the potential, its ``eta`` or the batch change.
         """
-        buffers = self._buffers
-        succ, req, valid = buffers["successors"], buffers["requires"], buffers["valid"]
         pot = self.potential
-        centres, achiever = buffers["centres"], self.achiever
-        hw = getattr(achiever, "half_widths", None)
+        if not pot.stationary:  # a learned potential changes as it trains
+            return None
+        succ, req, valid, centres, achiever = self.successors, self.requires, self.valid, self.centres, self.achiever
+        # (only the kernel reads half_widths, and only a BoxAchiever's; no AttributeError raised per step)
+        hw = achiever.half_widths if type(achiever) is BoxAchiever else None
         key = (n, succ, succ._version, req, None if req is None else req._version, valid, valid._version, pot,
                getattr(pot, "eta", None), centres, centres._version, achiever, hw,
                None if hw is None else hw._version, None if achiever.indices is None else tuple(achiever.indices))
@@ -554,7 +557,7 @@ class SubgoalShaping(Transform):
             "new_node": torch.cat(new_node), "new_count": torch.cat(new_count), "phi": phi,
             "bits": 1 << torch.arange(k, dtype=torch.long), "nodes": num_nodes, "masks": masks,
             "row_offset": None if rows == 1 else torch.arange(n).reshape(n, 1) * ((k + 1) * num_nodes * masks),
-            "all_valid": bool(valid.all()), "entries": (k + 1) * num_nodes * masks,
+            "all_valid": bool(valid.all()), "entries": (k + 1) * num_nodes * masks, "num_subgoals": k,
         }
         table["kernel"] = self._kernel_inputs(table, rows, valid, n)
         return table
@@ -562,7 +565,7 @@ class SubgoalShaping(Transform):
     def _kernel_inputs(self, table, rows, valid, n):
         """The numpy arguments of :func:`table_step_kernel`, or None for an achiever it does not
         compute (its rule in the kernel: :class:`ExactAchiever` and :class:`BoxAchiever` only)."""
-        a, centres = self.achiever, self._buffers["centres"]
+        a, centres = self.achiever, self.centres
         if not numba_available() or type(a) not in (ExactAchiever, BoxAchiever) or centres.device.type != "cpu":
             return None
         if centres.dtype not in (torch.float32, torch.float64):
@@ -586,19 +589,19 @@ class SubgoalShaping(Transform):
                 "valid": valid.reshape(valid.shape[0], -1).contiguous().numpy(),
                 "new_node": table["new_node"].numpy(), "new_count": table["new_count"].numpy(),
                 "phi": table["phi"].numpy(), "row_entries": 0 if rows == 1 else table["entries"],
-                "indices": a.indices, "cols": {}}
+                "indices": a.indices, "cols": {}, "dtype": centres.dtype}
 
     def _kernel_step(self, table, obs, node, count, phi, terminated, reward):
         """``(new_node, new_count, Phi', shaped reward)`` by :func:`table_step_kernel`, or None
         where its inputs are not of the dtypes it reproduces exactly."""
         kern = table["kernel"]
         n = obs.shape[0]
-        cdt = self._buffers["centres"].dtype
         if reward.dtype != torch.float32 or reward.shape != node.shape or obs.device.type != "cpu":
             return None
-        obs = obs.reshape(n, -1)
-        if obs.dtype != cdt:
-            obs = obs.to(cdt)  # the achiever's x.to(centres.dtype)
+        if obs.dim() != 2:
+            obs = obs.reshape(n, -1)
+        if obs.dtype != kern["dtype"]:
+            obs = obs.to(kern["dtype"])  # the achiever's x.to(centres.dtype)
         cols = kern["cols"].get(obs.shape[1])
         if cols is None:
             width = obs.shape[1]
@@ -614,7 +617,7 @@ class SubgoalShaping(Transform):
         ok = table_step_kernel(obs.numpy(), cols, kern["box"], kern["centres"], kern["half_widths"], kern["valid"],
                                node.numpy(), count.numpy(), phi.numpy(), terminated.numpy(), reward.numpy(),
                                kern["new_node"], kern["new_count"], kern["phi"], kern["row_entries"],
-                               table["nodes"], table["masks"], self.num_subgoals, self.gamma,
+                               table["nodes"], table["masks"], table["num_subgoals"], self.gamma,
                                self.terminal_potential == "zero", out_long.numpy(), out_float.numpy())
         if not ok:
             return None  # a state outside the tables: the general rule (and its errors)
@@ -625,21 +628,13 @@ class SubgoalShaping(Transform):
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         batch = next_tensordict.batch_size
         n = batch.numel()
-        table = self._step_table(n) if self.potential.stationary else None
+        table = self._step_table(n)
         if table is None or len(batch) != 1:
             return self._step_general(tensordict, next_tensordict)
         # The same rule as _step_general, by the tables: the hit mask, one index, three lookups, the term.
-        plain = type(tensordict) is TensorDict and type(next_tensordict) is TensorDict
-        keys = (self.node_key, self.count_key, self.potential_key, self.terminated_key, self.reward_key, self.in_key)
-        if plain and all(isinstance(key, str) for key in keys):
-            get, nget = tensordict._get_str, next_tensordict._get_str
-            node, count, phi = get(self.node_key, None), get(self.count_key, None), get(self.potential_key, None)
-            terminated, reward = nget(self.terminated_key, None), nget(self.reward_key, None)
-            obs = nget(self.in_key, None)
-        else:
-            plain = False
-            node, count, phi = (tensordict.get(k, default=None) for k in keys[:3])
-            terminated, reward, obs = (next_tensordict.get(k, default=None) for k in keys[3:])
+        node, count, phi = (tensordict.get(key, None) for key in (self.node_key, self.count_key, self.potential_key))
+        terminated, reward, obs = (next_tensordict.get(key, None)
+                                   for key in (self.terminated_key, self.reward_key, self.in_key))
         shape = (n, 1)
         if (node is None or count is None or phi is None or terminated is None or reward is None or obs is None
                 or node.shape != shape or count.shape != shape or phi.shape != shape or terminated.shape != shape
@@ -652,10 +647,10 @@ class SubgoalShaping(Transform):
         elif table["kernel"] is not None:
             return self._step_general(tensordict, next_tensordict)
         else:
-            hits = self.achiever(obs.reshape(n, -1), self._buffers["centres"])
+            hits = self.achiever(obs.reshape(n, -1), self.centres)
             if not table["all_valid"]:
-                hits = hits & self._buffers["valid"]
-            if bool(((count < 0) | (count > self.num_subgoals) | (node < 0) | (node >= table["nodes"])).any()):
+                hits = hits & self.valid
+            if bool(((count < 0) | (count > table["num_subgoals"]) | (node < 0) | (node >= table["nodes"])).any()):
                 return self._step_general(tensordict, next_tensordict)  # a state outside the tables
             index = torch.add(node, count, alpha=table["nodes"])  # (count, node, mask) row-major
             index = torch.add((hits * table["bits"]).sum(-1, keepdim=True), index, alpha=table["masks"])
@@ -667,19 +662,11 @@ class SubgoalShaping(Transform):
             if shaping.shape != reward.shape:
                 shaping = shaping.reshape(reward.shape)
             shaped = reward + shaping.to(reward.dtype)
-        if plain:
-            put = next_tensordict._set_str  # the values are of the batch's shape and device
-            put(self.env_reward_key, reward, inplace=False, validated=True)
-            put(self.reward_key, shaped, inplace=False, validated=True)
-            put(self.count_key, new_count, inplace=False, validated=True)
-            put(self.node_key, new_node, inplace=False, validated=True)
-            put(self.potential_key, phi_next, inplace=False, validated=True)
-        else:
-            next_tensordict.set(self.env_reward_key, reward)
-            next_tensordict.set(self.reward_key, shaped)
-            next_tensordict.set(self.count_key, new_count)
-            next_tensordict.set(self.node_key, new_node)
-            next_tensordict.set(self.potential_key, phi_next)
+        next_tensordict.set(self.env_reward_key, reward)
+        next_tensordict.set(self.reward_key, shaped)
+        next_tensordict.set(self.count_key, new_count)
+        next_tensordict.set(self.node_key, new_node)
+        next_tensordict.set(self.potential_key, phi_next)
         return next_tensordict
 
     def _step_general(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
