@@ -130,6 +130,9 @@ class GymEnvConfig:
     episodes: int = 200  # episodes each run learns for (the root `episodes` defaults to it)
     eta: float = 1.0  # HSRS/RSRS eta
     nrs_eta: float = 1.0  # NRS eta
+    # the files shaping.subgoals=human | random name (a preset's shipped ones: paths inside the package,
+    # e.g. data/doorkey/human_subgoals.yaml, or any path); empty: a new task has none
+    subgoal_files: Dict[str, str] = field(default_factory=dict)
     achiever: AchieverConfig = field(default_factory=lambda: AchieverConfig(kind="box"))
     metrics: GymMetricsConfig = field(default_factory=lambda: GymMetricsConfig(thresholds=[0.0]))
 

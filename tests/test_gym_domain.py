@@ -8,6 +8,7 @@ import signal
 
 import pytest
 import torch
+import yaml
 from entrypoints import start_and_stop, train
 
 from srs_torchrl.training.domains.gym.build import GymExperiment
@@ -139,7 +140,33 @@ def test_shaping_through_the_cli(tmp_path):
 def test_shipped_subgoals_are_refused_for_a_new_task(tmp_path):
     r = train("env=gym", "env.id=MountainCar-v0", "agent=dqn", "shaping=hsrs", *QUIET,
               f"hydra.run.dir={tmp_path / 'job'}")
-    assert r.returncode == 2 and "env=gym has no shipped or generated subgoals" in r.stderr
+    assert r.returncode == 2 and "env=gym has no shipped or generated human subgoals for MountainCar-v0" in r.stderr
+
+
+def test_a_presets_shipped_subgoals_by_name(tmp_path):
+    """env=doorkey names its files: shaping=hsrs (subgoals=human) trains with the key/door/goal series,
+    shaping=rsrs (subgoals=random) gets the 10 random series; a preset naming a missing file fails."""
+    pytest.importorskip("minigrid")
+    from hydra import compose, initialize_config_dir
+
+    from srs_torchrl.config import register_configs
+    from srs_torchrl.config_dir import CONF_DIR
+    from srs_torchrl.training.domains.gym.subgoals import gym_subgoals
+
+    job = tmp_path / "job"
+    r = train("env=doorkey", "shaping=hsrs", "runs=1", "episodes=2", "env.num_envs=2", "agent.frames_per_batch=64",
+              *QUIET, f"hydra.run.dir={job}")
+    assert r.returncode == 0, r.stderr[-3000:]
+    written = yaml.safe_load((job / "subgoals.yaml").read_text())
+    assert written["names"] == [["key", "door", "goal"]] and written["source"].endswith("human_subgoals.yaml")
+    assert [p["predicate"].split(":")[1] for p in written["predicates"]] == ["has_key", "door_open", "at_goal"]
+    register_configs()
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        rsrs = compose("config", ["env=doorkey", "shaping=rsrs", "runs=1"])
+        bad = compose("config", ["env=doorkey", "shaping=hsrs", "env.subgoal_files.human=data/doorkey/nope.yaml"])
+    assert gym_subgoals(rsrs).series.num_series == 10
+    with pytest.raises(ValueError, match="env.subgoal_files.human='data/doorkey/nope.yaml': no such file"):
+        gym_subgoals(bad)
 
 
 @pytest.mark.parametrize("content,match", [

@@ -17,6 +17,9 @@ obs_scale: 0.1       # grid codes 0..10 -> 0..1 (RL Zoo's normalize: true is Vec
 runs: 10
 episodes: 400        # our budget: base PPO reaches a smoothed success of 0.9 in ~150-200 episodes (RL Zoo's is 1e5 frames)
 eta: 0.1             # HSRS/RSRS eta: a 3-run grid of PPO HSRS (0.01, 0.1, 1; docs/results/minigrid_doorkey); 1 never solves
+subgoal_files:       # shaping.subgoals=human (HSRS, NRS: key, door, goal) | random (RSRS: 10 series of 3 cells; runs=1)
+  human: data/doorkey/human_subgoals.yaml
+  random: data/doorkey/random_subgoals.yaml
 nrs_eta: 0.1         # NRS eta: the same value (the paper sets one eta for HSRS, RSRS and NRS), not grid-searched
 metrics:
   measure: success   # reached the goal (terminated) before the time limit (250 steps on 5x5)

@@ -20,6 +20,7 @@ runs: 5              # independent learnings
 episodes: 200        # episodes per run
 eta: 1.0             # HSRS/RSRS eta
 nrs_eta: 1.0         # NRS eta
+subgoal_files: {}    # what shaping.subgoals=human | random names (a preset's shipped files; conf/env/doorkey.yaml)
 achiever:
   kind: box          # the subgoal file's achiever takes precedence
 metrics:

@@ -10,6 +10,7 @@ defaults:
 id: MountainCarContinuous-v0
 num_envs: 1          # RL Zoo's SAC (hyperparams/sac.yml) uses 1 (the default)
 runs: 5
+subgoal_files: {human: data/mountaincar/human_subgoals.yaml}   # shaping=hsrs: left hill, right slope
 eta: 1.0             # HSRS eta: the paper's rule of thumb, a hundredth of the goal reward (100); not grid-searched
 episodes: 50         # our budget (RL Zoo's: 5e4 frames, about 50 episodes while the flag is not found)
 metrics:

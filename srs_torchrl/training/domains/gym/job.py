@@ -34,14 +34,22 @@ class GymJob:
     def write_inputs(self, x, cfg, out) -> None:
         if x.series is None:
             return
-        a = x.achiever
-        rows = {}
+        a, sf = x.achiever, x.subgoals
+        rows, names = {}, {}
         for n in range(x.series.num_series):
             label = int(x.series.labels[n])
             rows.setdefault(label, [x.series.centres[n, k].tolist() for k in range(int(x.series.lengths[n]))])
-        data = {"achiever": {"kind": type(a).__name__, "indices": a.indices,
+            if sf is not None and sf.names and sf.names[n]:
+                names.setdefault(label, list(sf.names[n]))
+        data = {"source": None if sf is None else str(sf.source),
+                "achiever": {"kind": type(a).__name__, "indices": a.indices,
                              **{k: getattr(a, k).tolist() for k in ("radius", "half_widths") if hasattr(a, k)}},
                 "series": [rows[k] for k in sorted(rows)]}
+        if names:
+            data["names"] = [names.get(k, []) for k in sorted(rows)]
+        if sf is not None and sf.predicates:  # a predicate file: flag i (a subgoal's centre) is predicate i
+            data["predicates"] = [{"flag": i, "predicate": p.spec, "args": dict(p.args)}
+                                  for i, p in enumerate(sf.predicates)]
         (out / "subgoals.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
 
     def _scores(self, engine, cfg):

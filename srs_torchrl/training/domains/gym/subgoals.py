@@ -21,7 +21,7 @@ from omegaconf import DictConfig
 
 from srs_torchrl.shaping import Achiever, SubgoalSeries, make_achiever
 
-__all__ = ["gym_subgoals", "read_subgoal_yaml"]
+__all__ = ["gym_subgoals", "read_subgoal_yaml", "shipped_subgoal_file"]
 
 
 def read_subgoal_yaml(path: str | Path, env_achiever: dict | None = None) -> tuple[SubgoalSeries, Achiever]:
@@ -69,14 +69,37 @@ def read_subgoal_yaml(path: str | Path, env_achiever: dict | None = None) -> tup
     return SubgoalSeries.ordered(series, labels=list(range(len(series)))), achiever
 
 
+def shipped_subgoal_file(name: str, what: str) -> Path:
+    """The path of a preset's subgoal file: as given where it exists, else inside the package
+    (``data/doorkey/human_subgoals.yaml`` -> ``<srs_torchrl>/data/doorkey/human_subgoals.yaml``).
+
+    Examples:
+        >>> shipped_subgoal_file("data/doorkey/human_subgoals.yaml", "x").name
+        'human_subgoals.yaml'
+    """
+    from importlib import resources
+
+    path = Path(name)
+    if path.is_file():
+        return path
+    inside = Path(str(resources.files("srs_torchrl"))) / name
+    if inside.is_file():
+        return inside
+    raise ValueError(f"{what}={name!r}: no such file (neither from here nor inside the srs_torchrl package)")
+
+
 def gym_subgoals(cfg: DictConfig, observation_space=None):
     """The subgoals ``shaping.subgoals`` names for ``env=gym``: a :class:`SubgoalFile` of the documented
     format (``docs/subgoal_files.md``: regions or predicates, checked against ``observation_space``),
     or ``(series, achiever)`` of the earlier minimal format (a top-level ``achiever``)."""
     source = cfg.shaping.subgoals
-    if source in ("human", "random", "generate"):
-        raise ValueError(f"shaping.subgoals={source}: env=gym has no shipped or generated subgoals; give "
-                         f"shaping.subgoals=<file.yaml> (docs/own_task.md), or shaping=none")
+    shipped = dict(cfg.env.get("subgoal_files") or {})
+    if source in shipped:
+        source = str(shipped_subgoal_file(shipped[source], f"env.subgoal_files.{source}"))
+    elif source in ("human", "random", "generate"):
+        known = f" (this preset ships {', '.join(sorted(shipped))})" if shipped else ""
+        raise ValueError(f"shaping.subgoals={source}: env=gym has no shipped or generated {source} subgoals for "
+                         f"{cfg.env.id}{known}; give shaping.subgoals=<file.yaml> (docs/own_task.md), or shaping=none")
     path = Path(source)
     if path.is_file() and path.suffix != ".json":
         doc = yaml.safe_load(path.read_text())
