@@ -243,6 +243,15 @@ def _conditions(jobs: list[Job]) -> dict[tuple[str, str], list[Job]]:
         if len(etas[(j.env, j.method)]) > 1:
             label += f" eta={j.eta:g}"
         out.setdefault((j.env, label), []).append(j)
+    # Pooled runs must be the same condition: a setting that changes what is learned but is not in
+    # the label (the terminal potential, the agent's settings) may not differ within a group.
+    for (env, label), js in out.items():
+        for what, of in (("shaping.terminal_potential", lambda c: (c.get("shaping") or {}).get("terminal_potential")),
+                         ("agent", lambda c: c.get("agent"))):
+            seen = {json.dumps(of(j.cfg), sort_keys=True, default=str) for j in js}
+            if len(seen) > 1:
+                raise ValueError(f"{env}/{label}: the jobs differ in {what} ({', '.join(str(j.path) for j in js)}); "
+                                 f"report them separately (one report per setting)")
 
     def key(item):
         (env, label), js = item

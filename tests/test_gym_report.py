@@ -39,3 +39,18 @@ def test_report_on_two_gym_conditions(tmp_path):
     assert len(dom["methods"]) == 2 and dom["measure"] == "return"
     assert (out / "learning_curves_MountainCar-v0_dqn.png").is_file()
     assert (out / "kaplan_meier_MountainCar-v0_dqn.png").is_file()
+
+
+def test_report_refuses_to_pool_jobs_of_different_terminal_potentials(tmp_path):
+    """Two HSRS jobs at one eta, one with Phi(goal) = 0 and one never zeroed, are different conditions
+    that the label does not tell apart: the report stops instead of pooling them."""
+    sg = tmp_path / "sg.yaml"
+    sg.write_text(SUBGOALS)
+    common = ("env=gym", "env.id=MountainCar-v0", "agent=dqn", "env.max_steps=10", "runs=1", "episodes=2",
+              "env.num_envs=2", "agent.init_random_frames=8", "logger=none", "progress=false", "shaping=hsrs",
+              f"shaping.subgoals={sg}")
+    for i, tp in enumerate(["zero", "authors"]):
+        r = train(*common, f"shaping.terminal_potential={tp}", f"hydra.run.dir={tmp_path / 'sweep' / str(i)}")
+        assert r.returncode == 0, r.stderr[-3000:]
+    r = run_module("srs_torchrl.report", str(tmp_path / "sweep"), "--out", str(tmp_path / "report"))
+    assert r.returncode != 0 and "differ in shaping.terminal_potential" in r.stderr, r.stderr[-2000:]
