@@ -35,6 +35,12 @@ def _jobs(folder: Path):
         yield cfg, method, float(sh.get("eta", 0.0)), json.loads(text)
 
 
+def _domain(cfg: dict) -> str:
+    """The report's domain name: the env's, or for a Gymnasium job its task and learner."""
+    env = cfg["env"]["name"]
+    return f"{cfg['env']['id']}_{cfg['agent']['name']}" if env == "gym" else env
+
+
 def _mean_sd(xs):
     m = sum(xs) / len(xs)
     sd = math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1)) if len(xs) > 1 else float("nan")
@@ -49,14 +55,16 @@ def test_there_are_committed_results():
 def test_every_table_cell_is_recomputed_from_the_job_summaries(folder):
     pooled = {}
     for cfg, method, eta, s in _jobs(folder):
-        key = (cfg["env"]["name"], method, eta)
-        pooled.setdefault(key, {"runs": [], "budget": int(cfg["episodes"])})["runs"] += s["per_run"]
+        key = (_domain(cfg), method, eta)
+        entry = pooled.setdefault(key, {"runs": [], "budget": int(cfg["episodes"]),
+                                        "asymptotic": f"asymptotic_{s.get('measure', 'steps')}"})
+        entry["runs"] += s["per_run"]
     assert pooled, f"{folder}: no job summaries under jobs/"
     rows = list(csv.DictReader((folder / "time_to_threshold.csv").open()))
     asym = list(csv.DictReader((folder / "asymptotic.csv").open()))
     checked = 0
     for (env, method, eta), p in pooled.items():
-        label = PAPER_METHOD_NAMES[env][method]
+        label = PAPER_METHOD_NAMES.get(env, {}).get(method, method)  # (Gymnasium tasks: our names)
         mine = [r for r in rows if r["domain"] == env and r["method"].split(" eta=")[0] == label
                 and math.isclose(float(r["eta"]), eta)]
         assert mine, f"{folder}: no table row for {env}/{label} eta={eta}"
@@ -73,7 +81,7 @@ def test_every_table_cell_is_recomputed_from_the_job_summaries(folder):
         a = [r for r in asym if r["domain"] == env and r["method"].split(" eta=")[0] == label
              and math.isclose(float(r["eta"]), eta)]
         assert len(a) == 1
-        assert float(a[0]["mean"]) == pytest.approx(_mean_sd([run["asymptotic_steps"] for run in p["runs"]])[0],
+        assert float(a[0]["mean"]) == pytest.approx(_mean_sd([run[p["asymptotic"]] for run in p["runs"]])[0],
                                                     rel=1e-9)
     assert checked >= len(pooled)
 
