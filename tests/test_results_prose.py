@@ -230,7 +230,10 @@ def _rsrs_jobs():
 @pytest.mark.parametrize("folder,job", list(_rsrs_jobs()), ids=lambda x: str(x))
 def test_rsrs_jobs_run_the_10_shipped_series(folder, job):
     s = _summary(folder, job)
-    assert _config_value(folder, job, "shaping", "subgoals") == "random"
+    subgoals = _config_value(folder, job, "shaping", "subgoals")
+    # "random" (the domain's shipped file), or that file named by its path (Gymnasium jobs before
+    # env.subgoal_files: shaping.subgoals=srs_torchrl/data/doorkey/random_subgoals.yaml)
+    assert subgoals == "random" or re.fullmatch(r"(srs_torchrl/)?data/\w+/random_subgoals\.\w+", subgoals), subgoals
     runs = int(_config_value(folder, job, "runs", ""))  # a top-level key
     per_series = defaultdict(int)
     for r in s["per_run"]:
