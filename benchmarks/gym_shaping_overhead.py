@@ -1,13 +1,25 @@
 """What SubgoalShaping adds to the step time of a TorchRL Collector over 16 Gymnasium env copies.
 
-    python benchmarks/gym_shaping_overhead.py [--num-envs 16] [--frames 32000] [--repeats 5] [--transform-alone]
+    python benchmarks/gym_shaping_overhead.py [--num-envs 16] [--frames 32000] [--repeats 5] [--tasks ...]
+                                              [--transform-alone]
 
 For MountainCar-v0 and MiniGrid-DoorKey-5x5-v0 (flattened 7x7x3 view): the env of a Gymnasium job
 (``make_gym_env``: 16 copies in one ``SyncVectorEnv`` in TorchRL's ``GymWrapper``, ``StepCounter``,
-``RewardSum``) with and without ``SubgoalShaping`` (a 3-subgoal box series over observation
-dims), a uniformly random policy, ``frames-per-batch`` frames per collector batch. The two variants
-alternate within each repeat; the result is the median over repeats of (shaped - plain) / plain
-per-frame time (target <= 10%).
+``RewardSum``), a uniformly random policy, ``frames-per-batch`` frames per collector batch, in three
+variants:
+
+- ``plain``: no shaping, ``RewardSum(["reward"])``;
+- ``shaped``: with ``SubgoalShaping`` (a 3-subgoal box series over observation dims) and the same
+  ``RewardSum(["reward"])``: the transform's own cost (its step, its state entries and ``env_reward``
+  carried through the env and the collector), what issue 24 asks (target <= 10%);
+- ``job``: the shaped env as a job builds it, ``RewardSum(["reward", "env_reward"])`` (the env
+  return the job logs: a second sum, two more entries).
+
+The collectors of the three variants are built once; each repeat steps ``frames`` frames of each,
+one batch of each in turn (the order alternating), so that a loaded machine's drift hits all
+three alike. Per repeat: the per-frame wall time (``perf_counter``) and the process's CPU time
+(``process_time``: what the process itself spent, which a busy machine disturbs less) of each
+variant; the result is the median over repeats of (variant - plain) / plain.
 """
 from __future__ import annotations
 
@@ -35,50 +47,67 @@ TASKS = {
 }
 
 
-def make(task: str, n: int, shaped: bool):
+VARIANTS = ("plain", "shaped", "job")
+LABELS = {"shaped": "shaped, same RewardSum(['reward']) (the transform's own cost)",
+          "job": "job env, RewardSum(['reward', 'env_reward']) (+ the env-return sum)"}
+
+
+def make(task: str, n: int, variant: str):
+    """The env of one of ``VARIANTS``."""
     t = TASKS[task]
     spec = GymSpec(task, n, 1, 1, 0.99, {}, **t["spec"])
     shaping = None
-    if shaped:
+    if variant != "plain":
         series = SubgoalSeries.ordered([t["centres"]]).repeat(n)
         shaping = SubgoalShaping(series, achiever=BoxAchiever(t["hw"], indices=t["indices"]),
                                  potential=make_potential("counter", 1.0), gamma=0.99)
-    return make_gym_env(spec, seed=0, shaping=shaping)
+    return make_gym_env(spec, seed=0, shaping=shaping, env_return=variant == "job")
 
 
-def per_frame_us(task: str, n: int, frames: int, fpb: int, shaped: bool) -> float:
+def collector_times(task: str, n: int, frames: int, fpb: int, repeats: int, variants=VARIANTS):
+    """``{variant: [(wall us, cpu us) per frame, one per repeat]}``, the variants' batches interleaved."""
     from torchrl.collectors import Collector
 
-    env = make(task, n, shaped)
-    c = Collector(env, None, frames_per_batch=fpb, total_frames=frames + fpb)  # None: random actions
-    it = iter(c)
-    next(it)  # warm-up batch
-    t0, got = time.perf_counter(), 0
-    for data in it:
-        got += data.numel()
-        if got >= frames:
-            break
-    us = (time.perf_counter() - t0) / got * 1e6
-    c.shutdown()
-    return us
+    collectors, batches = {}, {}
+    for v in variants:
+        collectors[v] = Collector(make(task, n, v), None, frames_per_batch=fpb, total_frames=-1)  # None: random
+        batches[v] = iter(collectors[v])
+        next(batches[v])  # warm-up batches (the first compiles numba's kernel, builds the tables)
+        next(batches[v])
+    out = {v: [] for v in variants}
+    per_repeat = max(1, -(-frames // fpb))
+    for r in range(repeats):
+        wall, cpu, got = dict.fromkeys(variants, 0.0), dict.fromkeys(variants, 0.0), dict.fromkeys(variants, 0)
+        for b in range(per_repeat):
+            for v in (variants if (r * per_repeat + b) % 2 == 0 else variants[::-1]):
+                t0, c0 = time.perf_counter(), time.process_time()
+                data = next(batches[v])
+                wall[v] += time.perf_counter() - t0
+                cpu[v] += time.process_time() - c0
+                got[v] += data.numel()
+        for v in variants:
+            out[v].append((wall[v] / got[v] * 1e6, cpu[v] / got[v] * 1e6))
+    for c in collectors.values():
+        c.shutdown()
+    return out
 
 
 def transform_alone_us(task: str, n: int, calls: int = 2000) -> float:
-    """``SubgoalShaping._step`` alone on one batched step of ``n`` envs (the input's clone subtracted)."""
-    env = make(task, n, True)
+    """``SubgoalShaping._step`` alone on one batched step of ``n`` envs (the input's clone subtracted; CPU time)."""
+    env = make(task, n, "job")
     shaping = next(t for t in env.transform if isinstance(t, SubgoalShaping))
     td = env.rand_step(env.reset())
     root, nxt = td.exclude("next"), td["next"]
     for _ in range(100):
         shaping._step(root, nxt.clone(False))
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(calls):
         shaping._step(root, nxt.clone(False))
-    step = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    step = time.process_time() - t0
+    t0 = time.process_time()
     for _ in range(calls):
         nxt.clone(False)
-    return (step - (time.perf_counter() - t0)) / calls * 1e6
+    return (step - (time.process_time() - t0)) / calls * 1e6
 
 
 def main() -> None:
@@ -95,18 +124,21 @@ def main() -> None:
     if a.transform_alone:
         for task in a.tasks:
             us = [transform_alone_us(task, a.num_envs) for _ in range(a.repeats)]
-            print(f"{task}: SubgoalShaping._step alone, {a.num_envs} envs, load {os.getloadavg()[0]:.2f}: median "
+            print(f"{task}: SubgoalShaping._step alone (CPU time), {a.num_envs} envs, load {os.getloadavg()[0]:.2f}: median "
                   f"{statistics.median(us):.1f} us per batched step (repeats {', '.join(f'{u:.1f}' for u in us)})")
         return
     for task in a.tasks:
-        plain, shaped = [], []
-        for _ in range(a.repeats):
-            plain.append(per_frame_us(task, a.num_envs, a.frames, a.frames_per_batch, False))
-            shaped.append(per_frame_us(task, a.num_envs, a.frames, a.frames_per_batch, True))
-        ratios = [s / p_ - 1 for s, p_ in zip(shaped, plain)]
-        print(f"{task}: {a.num_envs} copies, load {os.getloadavg()[0]:.2f}; per frame plain "
-              f"{statistics.median(plain):.1f} us, shaped {statistics.median(shaped):.1f} us; overhead median "
-              f"{100 * statistics.median(ratios):+.1f}% (repeats {', '.join(f'{100 * r:+.1f}%' for r in ratios)})")
+        res = collector_times(task, a.num_envs, a.frames, a.frames_per_batch, a.repeats)
+        print(f"{task}: {a.num_envs} copies, {a.repeats} repeats of {a.frames} frames per variant, load "
+              f"{os.getloadavg()[0]:.2f}")
+        for i, clock in enumerate(("wall", "cpu")):
+            plain = [x[i] for x in res["plain"]]
+            print(f"  {clock:4s} per frame: plain {statistics.median(plain):.1f} us")
+            for v in VARIANTS[1:]:
+                times = [x[i] for x in res[v]]
+                ratios = [t / p_ - 1 for t, p_ in zip(times, plain)]
+                print(f"  {clock:4s} {LABELS[v]}: {statistics.median(times):.1f} us per frame, overhead median "
+                      f"{100 * statistics.median(ratios):+.1f}% (repeats {', '.join(f'{100 * q:+.1f}%' for q in ratios)})")
 
 
 if __name__ == "__main__":

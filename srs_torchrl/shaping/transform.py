@@ -224,14 +224,14 @@ def _has_cycle(successors: torch.Tensor) -> bool:
 @njit
 def table_step_kernel(obs, cols, box, centres, half_widths, valid, node, count, phi, terminated, reward,
                       new_node_t, new_count_t, phi_t, row_entries, num_nodes, num_masks, max_count, gamma,
-                      zero_terminal, out_long, out_float):  # pragma: no cover - compiled
+                      zero_terminal, out_node, out_count, out_phi, out_reward):  # pragma: no cover - compiled
     """One step of :class:`SubgoalShaping` by its lookup tables for an exact or box achiever, all
     envs in one call (the rule of ``_step``'s torch path, the same arithmetic): the hits of
     ``obs[:, cols]`` (``|x - c| <= w`` on every dim for a box, ``x == c`` else; ``obs`` already in the
     dtype of the centres, as the achiever's ``x.to(centres.dtype)``), the hit mask, the tables'
     ``(new_node, new_count, Phi')``, then ``reward + (gamma * Phi' - Phi)`` in float32 (``Phi' = 0``
-    at a termination when ``zero_terminal``). Writes ``out_long = [new_node, new_count]`` and
-    ``out_float = [Phi', shaped reward]``, each ``[2, n, 1]``; returns False (and stops) where a
+    at a termination when ``zero_terminal``). Writes ``out_node``, ``out_count`` (int64) and ``out_phi``
+    (``Phi'``), ``out_reward`` (the shaped reward; float32), each ``[n, 1]``; returns False (and stops) where a
     count or node lies outside the tables (``0..max_count``, ``0..num_nodes - 1``)."""
     n = obs.shape[0]
     num_subgoals = centres.shape[1]
@@ -258,12 +258,12 @@ def table_step_kernel(obs, cols, box, centres, half_widths, valid, node, count, 
         if not (0 <= count[i, 0] <= max_count and 0 <= node[i, 0] < num_nodes):
             return False
         index = (count[i, 0] * num_nodes + node[i, 0]) * num_masks + mask + i * row_entries
-        out_long[0, i, 0] = new_node_t[index]
-        out_long[1, i, 0] = new_count_t[index]
+        out_node[i, 0] = new_node_t[index]
+        out_count[i, 0] = new_count_t[index]
         phi_next = phi_t[index]
-        out_float[0, i, 0] = phi_next
+        out_phi[i, 0] = phi_next
         end = np.float32(0.0) if (zero_terminal and terminated[i, 0]) else phi_next
-        out_float[1, i, 0] = reward[i, 0] + np.float32(g32 * end - phi[i, 0])
+        out_reward[i, 0] = reward[i, 0] + np.float32(g32 * end - phi[i, 0])
     return True
 
 
@@ -612,17 +612,19 @@ class SubgoalShaping(Transform):
             cols = kern["cols"][width] = np.asarray(picked, dtype=np.int64)
         if not obs.is_contiguous():
             obs = obs.contiguous()
-        out_long = torch.empty((2, n, 1), dtype=torch.long)
-        out_float = torch.empty((2, n, 1), dtype=torch.float32)
+        # four fresh numpy arrays, handed to torch without a copy (cheaper per step than torch.empty and
+        # views of one buffer: a few microseconds each, and each output a separate contiguous tensor)
+        new_node, new_count = np.empty((n, 1), dtype=np.int64), np.empty((n, 1), dtype=np.int64)
+        phi_next, shaped = np.empty((n, 1), dtype=np.float32), np.empty((n, 1), dtype=np.float32)
         ok = table_step_kernel(obs.numpy(), cols, kern["box"], kern["centres"], kern["half_widths"], kern["valid"],
                                node.numpy(), count.numpy(), phi.numpy(), terminated.numpy(), reward.numpy(),
                                kern["new_node"], kern["new_count"], kern["phi"], kern["row_entries"],
                                table["nodes"], table["masks"], table["num_subgoals"], self.gamma,
-                               self.terminal_potential == "zero", out_long.numpy(), out_float.numpy())
+                               self.terminal_potential == "zero", new_node, new_count, phi_next, shaped)
         if not ok:
             return None  # a state outside the tables: the general rule (and its errors)
-        new_node, new_count = out_long.unbind(0)
-        phi_next, shaped = out_float.unbind(0)
+        new_node, new_count = torch.from_numpy(new_node), torch.from_numpy(new_count)
+        phi_next, shaped = torch.from_numpy(phi_next), torch.from_numpy(shaped)
         return new_node, new_count, phi_next, shaped
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:

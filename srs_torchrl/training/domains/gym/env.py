@@ -71,8 +71,13 @@ def _make_with_predicates(spec: GymSpec, subgoals):
     return subgoals.wrap_predicates(make_one(spec))
 
 
-def make_gym_env(spec: GymSpec, seed: int, shaping: SubgoalShaping | None = None, subgoals=None) -> TransformedEnv:
+def make_gym_env(spec: GymSpec, seed: int, shaping: SubgoalShaping | None = None, subgoals=None, *,
+                 env_return: bool = True) -> TransformedEnv:
     """``spec.num_envs`` copies of the task, seeded ``seed``, with ``StepCounter``, ``shaping`` and ``RewardSum``.
+
+    With ``shaping``, ``RewardSum`` also sums the unshaped ``env_reward`` (``episode_env_reward``:
+    the env return the job logs); ``env_return=False`` leaves that sum out (``episode_reward``
+    only, as without shaping: what ``benchmarks/gym_shaping_overhead.py`` compares the shaping with).
 
     Integer observations (MiniGrid's codes) are cast to float32 and float64 ones converted, so the
     networks see float32; ``spec.obs_scale`` multiplies them. Shaping reads the observation as the
@@ -100,7 +105,8 @@ def make_gym_env(spec: GymSpec, seed: int, shaping: SubgoalShaping | None = None
     reward_keys = ["reward"]
     if shaping is not None:
         transforms.append(shaping)
-        reward_keys.append("env_reward")
+        if env_return:
+            reward_keys.append("env_reward")
     transforms.append(RewardSum(in_keys=reward_keys))
     dtype = base.observation_spec["observation"].dtype
     if dtype == torch.float64:
