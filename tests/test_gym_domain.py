@@ -218,20 +218,35 @@ def test_presets_compose(overrides):
         assert cfg.shaping.name == "none"  # a new task has no shipped subgoals
 
 
-@pytest.mark.slow
 def test_dqn_learns_cartpole(tmp_path):
     """DQN (RL Zoo's CartPole values, conf/agent/cartpole.yaml) past a mean return of 75 over its last
     20 episodes (a uniformly random policy: about 22), one run of 8 copies for 200 episodes (RL Zoo's
-    budget is 50k frames; this is 20-30k). Seed 1 gave 91.85 on 2026-12-17 with this preset (plain DQN,
-    the target copied before each burst of 128 gradient steps, gradient norm 10); the earlier preset
-    (Double DQN, a copy every 6 gradient steps, no clipping) gave 403.3 at the same seed both at 919bf96
-    and at 20b41ff (28,672 frames), so the learner did not change. 250-450 s on the shared 2-core VM:
-    slow."""
+    budget is 50k frames; this is about 10-20k). On 2026-12-17 (2-core AMD EPYC, two other jobs running,
+    load 2.5) seeds 1-4 gave 91.85, 121.5, 218.1 and 97.75 in 26-34 s each, the whole CLI job included:
+    in the default suite. (The earlier preset, Double DQN with a copy every 6 gradient steps, gave 403.3
+    at seed 1 in 250-450 s: it learned more and ran longer episodes.)"""
     job = tmp_path / "job"
     r = train("env=cartpole", "runs=1", "episodes=200", "seed=1", *QUIET, f"hydra.run.dir={job}", timeout=1200)
     assert r.returncode == 0, r.stderr[-3000:]
     s = json.loads((job / "summary.json").read_text())
     assert s["asymptotic_return"]["mean"] > 75, s["asymptotic_return"]
+
+
+@pytest.mark.slow
+def test_sac_learns_pendulum(tmp_path):
+    """SAC (TorchRL's SACLoss, agent=sac) swings Pendulum-v1 up: a mean return above -600 over episodes
+    21-30 (a random policy: about -1200; solved: about -150). RL Zoo's Pendulum SAC (lr 1e-3, 2e4
+    frames) with smaller networks ([64, 64]), 1000 random frames and a batch of 200 frames per
+    collection, for speed. Seed 1 on 2026-12-17 (load 2.5): -1000 to -1800 for 15 episodes, then
+    -10 to -370 from episode 17 (one -1199 at 28); 60 episodes in 205 s, so 30 take 100-150 s: slow."""
+    job = tmp_path / "job"
+    r = train("env=gym", "env.id=Pendulum-v1", "agent=sac", "agent.lr=1e-3", "agent.hidden=[64,64]",
+              "agent.init_random_frames=1000", "agent.frames_per_batch=200", "env.num_envs=1", "runs=1",
+              "episodes=30", "seed=1", "env.metrics.asymptotic_window=10", *QUIET, f"hydra.run.dir={job}",
+              timeout=1200)
+    assert r.returncode == 0, r.stderr[-3000:]
+    s = json.loads((job / "summary.json").read_text())
+    assert s["asymptotic_return"]["mean"] > -600, s["asymptotic_return"]
 
 
 @pytest.mark.slow

@@ -203,10 +203,27 @@ def lookup_step_one(tables, row, node, count, obs):  # pragma: no cover - compil
     return new_node, new_count, phi, True
 
 
-def _same_key(a: tuple, b: tuple) -> bool:
-    """Whether two cache keys match: the same objects (tensors, modules), equal numbers and tuples."""
-    return len(a) == len(b) and all(
-        x is y or (isinstance(x, (int, float, tuple)) and type(x) is type(y) and x == y) for x, y in zip(a, b))
+class _TableCache:
+    """A step table (:meth:`SubgoalShaping._step_table`, None where the step takes the general rule)
+    and what it was built from: the batch size, the potential and its ``eta``, the achiever and its
+    half-widths and indices, the series' buffers and their version counters."""
+
+    __slots__ = ("n", "table", "pot", "eta", "achiever", "hw", "indices", "tensors", "versions")
+
+    def __init__(self, n, table, pot, achiever, tensors):
+        self.n, self.table, self.pot, self.eta, self.achiever = n, table, pot, getattr(pot, "eta", None), achiever
+        self.hw = achiever.half_widths if type(achiever) is BoxAchiever else None
+        self.indices = None if achiever.indices is None else tuple(achiever.indices)
+        self.tensors = tuple(t for t in (*tensors, self.hw) if t is not None)
+        self.versions = tuple(t._version for t in self.tensors)
+
+    def fresh(self, n: int) -> bool:
+        """Whether the table still holds for a batch of ``n`` (nothing it was built from has changed)."""
+        a = self.achiever
+        return (n == self.n and getattr(self.pot, "eta", None) == self.eta
+                and (self.hw is None or a.half_widths is self.hw)
+                and (None if a.indices is None else tuple(a.indices)) == self.indices
+                and all(t._version == v for t, v in zip(self.tensors, self.versions)))
 
 
 def _has_cycle(successors: torch.Tensor) -> bool:
@@ -507,22 +524,35 @@ class SubgoalShaping(Transform):
         the values are theirs), a step is a few tensor ops (``_step``). Cached; built again when
         the series' buffers, the potential, its ``eta`` or the batch change.
         """
+        cache = self.__dict__.get("_table_cache")
+        if cache is not None and cache.fresh(n):
+            return cache.table
         pot = self.potential
         if not pot.stationary:  # a learned potential changes as it trains
             return None
-        succ, req, valid, centres, achiever = self.successors, self.requires, self.valid, self.centres, self.achiever
-        # (only the kernel reads half_widths, and only a BoxAchiever's; no AttributeError raised per step)
-        hw = achiever.half_widths if type(achiever) is BoxAchiever else None
-        key = (n, succ, succ._version, req, None if req is None else req._version, valid, valid._version, pot,
-               getattr(pot, "eta", None), centres, centres._version, achiever, hw,
-               None if hw is None else hw._version, None if achiever.indices is None else tuple(achiever.indices))
-        cache = self.__dict__.get("_table_cache")
-        if cache is not None and _same_key(cache[0], key):
-            return cache[1]
         self._flat(torch.empty(n, 0), torch.Size([n]))  # the error for a series count that fits no batch
+        succ, req, valid, achiever = self.successors, self.requires, self.valid, self.achiever
         table = self._build_step_table(n, succ, req, valid, pot)
-        self.__dict__["_table_cache"] = (key, table)
+        self.__dict__["_table_cache"] = _TableCache(n, table, pot, achiever, (succ, req, valid, self.centres))
         return table
+
+    # The cached step table (_step_table) holds the tensors and modules it was built from, and checks
+    # per step only what can change without passing through this module: a buffer edited in place
+    # (its version counter), the potential's eta, the achiever's half-widths and indices. Replacing an
+    # attribute or buffer (``__setattr__``, ``register_buffer``, ``load_state_dict(assign=True)``) or
+    # converting the module (``.to``, ``.double``: ``_apply``, as TorchRL's VecNorm overrides it) drops
+    # the table. (Reading seven module attributes per step to compare them cost ~15 us of a ~100 us step.)
+    def __setattr__(self, name, value):
+        self.__dict__.pop("_table_cache", None)
+        super().__setattr__(name, value)
+
+    def register_buffer(self, name, tensor, persistent=True):
+        self.__dict__.pop("_table_cache", None)
+        super().register_buffer(name, tensor, persistent)
+
+    def _apply(self, *args, **kwargs):
+        self.__dict__.pop("_table_cache", None)
+        return super()._apply(*args, **kwargs)
 
     def _build_step_table(self, n, succ, req, valid, pot):
         if type(pot) not in self._TABLE_POTENTIALS or succ.device.type != "cpu":
