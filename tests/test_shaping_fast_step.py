@@ -171,3 +171,41 @@ def test_table_follows_new_buffers_and_copies():
     for a, b in zip(_run(c, False, obs, term, reward), _run(t, True, obs, term, reward)):
         for key in b.keys():
             assert torch.equal(a[key], b[key]), key
+
+
+@pytest.mark.parametrize("change", ["copy_successors", "copy_centres", "half_widths", "half_widths_copy",
+                                    "indices_edit", "double", "load_state_dict", "register_buffer", "batch"])
+def test_table_cache_follows_every_change(change):
+    """The cached table (checked per step by version counters and the few attributes that can change
+    without this module's ``__setattr__``) is built again after each kind of change, and the step
+    after it still equals the general rule."""
+    t = SubgoalShaping(_series("ordered", False), achiever=BoxAchiever([0.5, 0.25], indices=[1, 2]),
+                       potential=CounterPotential(0.5), gamma=0.9)
+    n = N
+    first = t._step_table(n)
+    assert first is not None and t._step_table(n) is first
+    if change == "copy_successors":
+        t.successors.copy_(t.successors)  # same values, a new version: rebuilt (the values may differ)
+    elif change == "copy_centres":
+        t.centres[0, 0, 0] = 2.0  # subgoal 0 moves: the kernel's centres must follow
+    elif change == "half_widths":
+        t.achiever.half_widths = torch.tensor([1.5, 0.25])
+    elif change == "half_widths_copy":
+        t.achiever.half_widths.mul_(3.0)
+    elif change == "indices_edit":
+        t.achiever.indices[0] = 0  # a list edited in place
+    elif change == "double":
+        t.double()
+    elif change == "load_state_dict":
+        t.load_state_dict({k: v.clone() for k, v in t.state_dict().items()}, assign=True)
+    elif change == "register_buffer":
+        t.register_buffer("valid", t.valid.clone())
+    elif change == "batch":
+        n = 1
+    assert t._step_table(n) is not first
+    if n != N:
+        return
+    obs, term, reward = _inputs(torch.float32, seed=11)
+    for a, b in zip(_run(t, False, obs, term, reward), _run(t, True, obs, term, reward)):
+        for key in b.keys():
+            assert torch.equal(a[key], b[key]), (change, key)
