@@ -1,7 +1,7 @@
 """What SubgoalShaping adds to the step time of a TorchRL Collector over 16 Gymnasium env copies.
 
     python benchmarks/gym_shaping_overhead.py [--num-envs 16] [--frames 32000] [--repeats 5] [--tasks ...]
-                                              [--transform-alone]
+                                              [--carry] [--transform-alone]
 
 For MountainCar-v0 and MiniGrid-DoorKey-5x5-v0 (flattened 7x7x3 view): the env of a Gymnasium job
 (``make_gym_env``: 16 copies in one ``SyncVectorEnv`` in TorchRL's ``GymWrapper``, ``StepCounter``,
@@ -13,7 +13,9 @@ variants:
   ``RewardSum(["reward"])``: the transform's own cost (its step, its state entries and ``env_reward``
   carried through the env and the collector), what issue 24 asks (target <= 10%);
 - ``job``: the shaped env as a job builds it, ``RewardSum(["reward", "env_reward"])`` (the env
-  return the job logs: a second sum, two more entries).
+  return the job logs: a second sum, two more entries);
+- ``carry`` (``--carry``): ``CarryOnly``, the shaped env's entries set to constants, no shaping
+  computed (what carrying the entries costs, apart from the transform's own work).
 
 The collectors of the three variants are built once; each repeat steps ``frames`` frames of each,
 one batch of each in turn (the order alternating), so that a loaded machine's drift hits all
@@ -49,7 +51,25 @@ TASKS = {
 
 VARIANTS = ("plain", "shaped", "job")
 LABELS = {"shaped": "shaped, same RewardSum(['reward']) (the transform's own cost)",
-          "job": "job env, RewardSum(['reward', 'env_reward']) (+ the env-return sum)"}
+          "job": "job env, RewardSum(['reward', 'env_reward']) (+ the env-return sum)",
+          "carry": "carry, the transform's entries set to constants (what carrying them costs)"}
+
+
+class CarryOnly(SubgoalShaping):
+    """``SubgoalShaping`` with the same entries and specs but no computation: its step sets
+    ``env_reward`` to the reward and the three state entries to constant tensors (``--carry``: how
+    much of the overhead is the env, the collector and ``RewardSum`` carrying the entries)."""
+
+    def _step(self, tensordict, next_tensordict):
+        n = next_tensordict.batch_size.numel()
+        zeros = self.__dict__.get("_zeros")
+        if zeros is None or zeros[0].shape[0] != n:
+            zeros = self.__dict__["_zeros"] = (torch.zeros(n, 1, dtype=torch.long), torch.zeros(n, 1))
+        next_tensordict.set(self.env_reward_key, next_tensordict.get(self.reward_key))
+        next_tensordict.set(self.count_key, zeros[0])
+        next_tensordict.set(self.node_key, zeros[0])
+        next_tensordict.set(self.potential_key, zeros[1])
+        return next_tensordict
 
 
 def make(task: str, n: int, variant: str):
@@ -59,8 +79,9 @@ def make(task: str, n: int, variant: str):
     shaping = None
     if variant != "plain":
         series = SubgoalSeries.ordered([t["centres"]]).repeat(n)
-        shaping = SubgoalShaping(series, achiever=BoxAchiever(t["hw"], indices=t["indices"]),
-                                 potential=make_potential("counter", 1.0), gamma=0.99)
+        cls = CarryOnly if variant == "carry" else SubgoalShaping
+        shaping = cls(series, achiever=BoxAchiever(t["hw"], indices=t["indices"]),
+                      potential=make_potential("counter", 1.0), gamma=0.99)
     return make_gym_env(spec, seed=0, shaping=shaping, env_return=variant == "job")
 
 
@@ -117,6 +138,8 @@ def main() -> None:
     p.add_argument("--frames-per-batch", type=int, default=1600)
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--tasks", nargs="*", default=list(TASKS))
+    p.add_argument("--carry", action="store_true",
+                   help="also a variant that carries the transform's entries without computing them")
     p.add_argument("--transform-alone", action="store_true",
                    help="time SubgoalShaping._step alone on one batched step instead of the collector")
     a = p.parse_args()
@@ -128,13 +151,14 @@ def main() -> None:
                   f"{statistics.median(us):.1f} us per batched step (repeats {', '.join(f'{u:.1f}' for u in us)})")
         return
     for task in a.tasks:
-        res = collector_times(task, a.num_envs, a.frames, a.frames_per_batch, a.repeats)
+        variants = VARIANTS + (("carry",) if a.carry else ())
+        res = collector_times(task, a.num_envs, a.frames, a.frames_per_batch, a.repeats, variants)
         print(f"{task}: {a.num_envs} copies, {a.repeats} repeats of {a.frames} frames per variant, load "
               f"{os.getloadavg()[0]:.2f}")
         for i, clock in enumerate(("wall", "cpu")):
             plain = [x[i] for x in res["plain"]]
             print(f"  {clock:4s} per frame: plain {statistics.median(plain):.1f} us")
-            for v in VARIANTS[1:]:
+            for v in variants[1:]:
                 times = [x[i] for x in res[v]]
                 ratios = [t / p_ - 1 for t, p_ in zip(times, plain)]
                 print(f"  {clock:4s} {LABELS[v]}: {statistics.median(times):.1f} us per frame, overhead median "
