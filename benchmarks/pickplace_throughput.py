@@ -1,28 +1,30 @@
-"""Env steps per second: the pick-and-place trainer beside the raw gymnasium env.
+"""Env steps per second of the Fetch trainer's env beside raw gymnasium-robotics stepping, and one
+epoch's wall time beside its gradient steps.
 
-    python benchmarks/pickplace_throughput.py [--seconds 20] [--workers 2] [--cycles 5] [overrides ...]
+    python benchmarks/pickplace_throughput.py [--env fetchpush] [--shaping none] [--workers 16] \\
+        [--seconds 10] [--repeats 3] [--cycles 5] [overrides ...]
 
-Extra arguments are Hydra overrides of the measured job (the default is ``env=pickplace``: the
-authors' multi-goal task with HER; e.g. ``agent.batch_size=256`` for Baselines' per-worker batch,
-``env.goal=single agent.her=none`` for the single-goal task without HER).
+Extra arguments are Hydra overrides of the measured job (e.g. ``agent.batch_size=2048``; the
+default job is ``env=pickplace shaping=hsrs``, 1 run, the authors' multi-goal task with HER).
 
-Measures, one after the other in one process:
+Measures, in one process, ``--repeats`` rounds of (so that a change of load hits all alike):
 
-* ``raw_gymnasium``: ``gymnasium.make("FetchPickAndPlace-v4")`` stepped with random actions
-  in this process (resets included): the MuJoCo simulation's own speed.
-* ``torchrl_serial_rollout`` / ``torchrl_parallel_rollout``: the trainer's batched env (1 run x
-  ``--workers`` workers, SerialEnv / ParallelEnv, with the subgoal shaping transform) stepped
-  by ``env.rollout`` with random actions.
-* ``trainer_serial`` / ``trainer_parallel``: ``OffPolicyTrainer`` (the loop of
-  ``python -m srs_torchrl.train env=pickplace shaping=hsrs``) for one epoch of ``--cycles``
-  cycles with the Baselines defaults per cycle (2 rollouts per worker, 40 batches of 256,
-  3 x 256 networks) and 10 test rollouts: all env steps (test included) over the wall time,
-  and the split of that time between rollouts, learning and tests.
+* ``raw``: ``--workers`` copies of ``gymnasium.make(<the job's gym_id>)`` stepped one after another
+  with random actions (resets included): the MuJoCo simulation's own speed;
+* ``serial_env``: the trainer's env (its transforms: step counter, shaping, episode sums) over
+  TorchRL's ``SerialEnv`` of ``GymEnv`` copies (``env.serial_env=true``), stepped by ``env.rollout``
+  with random actions;
+* ``batch_env``: the same over :class:`~srs_torchrl.envs.fetch_batch.FetchBatchEnv` (the default);
+
+and then one epoch of ``--cycles`` cycles of ``OffPolicyTrainer`` (the job's loop) with its time
+split into rollouts, gradient steps and test episodes: ``epoch_over_learn`` is the epoch's wall
+time over its gradient steps' time.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import time
 
 import torch
@@ -30,33 +32,37 @@ from hydra import compose, initialize_config_dir
 from timing import run_header
 
 
-def raw_gymnasium(seconds: float, seed: int = 0) -> float:
+def raw_gymnasium(gym_id: str, copies: int, seconds: float, seed: int = 0) -> float:
     import gymnasium as gym
 
     import srs_torchrl.envs.fetch  # noqa: F401  (registers gymnasium-robotics, quietly)
 
-    env = gym.make("FetchPickAndPlace-v4")
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
+    envs = [gym.make(gym_id) for _ in range(copies)]
+    for i, env in enumerate(envs):
+        env.reset(seed=seed + i)
+        env.action_space.seed(seed + i)
     steps, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
-        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
-        steps += 1
-        if terminated or truncated:
-            env.reset()
-    return steps / (time.perf_counter() - t0)
+        for env in envs:
+            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            if terminated or truncated:
+                env.reset()
+        steps += copies
+    rate = steps / (time.perf_counter() - t0)
+    for env in envs:
+        env.close()
+    return rate
 
 
-def compose_cfg(workers: int, parallel: bool, cycles: int, extra=()):
+def compose_cfg(env: str, shaping: str, workers: int, cycles: int, extra=()):
     from srs_torchrl.config import register_configs
     from srs_torchrl.train import CONF_DIR
 
     register_configs()
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
         return compose("config", overrides=[
-            "env=pickplace", "shaping=hsrs", "runs=1", f"env.workers={workers}", f"env.parallel={parallel}",
-            "env.mp_start_method=fork", f"agent.cycles={cycles}", "agent.buffer_size=100000", "epochs=1",
-            "output_dir=/tmp/bench", *extra])
+            f"env={env}", f"shaping={shaping}", "runs=1", f"env.workers={workers}", "env.parallel=false",
+            f"agent.cycles={cycles}", "agent.buffer_size=100000", "epochs=1", "output_dir=/tmp/bench", *extra])
 
 
 def rollout_sps(cfg, seconds: float) -> float:
@@ -74,7 +80,7 @@ def rollout_sps(cfg, seconds: float) -> float:
         x.env.close()
 
 
-def trainer_sps(cfg) -> dict:
+def trainer_epoch(cfg) -> dict:
     from srs_torchrl.training.domains.fetch.build import build_fetch_experiment
     from srs_torchrl.training.offpolicy import OffPolicyTrainer
 
@@ -86,28 +92,43 @@ def trainer_sps(cfg) -> dict:
     finally:
         x.env.close()
     s = tr.stats
-    return {"env_steps_per_s": s.env_steps / s.wall_s, "env_steps": s.env_steps, "gradient_steps": s.gradient_steps,
-            "wall_s": round(s.wall_s, 2), "rollout_s": round(s.rollout_s, 2), "learn_s": round(s.learn_s, 2),
-            "test_s": round(s.test_s, 2), "rollout_steps_per_s": s.train_env_steps / max(s.rollout_s, 1e-9)}
+    return {"env_steps_per_s": round(s.env_steps / s.wall_s, 1), "env_steps": s.env_steps,
+            "gradient_steps": s.gradient_steps, "wall_s": round(s.wall_s, 2), "rollout_s": round(s.rollout_s, 2),
+            "learn_s": round(s.learn_s, 2), "test_s": round(s.test_s, 2),
+            "ms_per_gradient_step": round(1000 * s.learn_s / max(s.gradient_steps, 1), 2),
+            "rollout_steps_per_s": round(s.train_env_steps / max(s.rollout_s, 1e-9), 1),
+            "epoch_over_learn": round(s.wall_s / max(s.learn_s, 1e-9), 3)}
 
 
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("--seconds", type=float, default=20.0)
+    p.add_argument("--env", default="pickplace")
+    p.add_argument("--shaping", default="hsrs")
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--cycles", type=int, default=5)
     p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--serial-only", action="store_true", help="skip the ParallelEnv measurements")
+    p.add_argument("--no-epoch", action="store_true", help="skip the trainer epoch")
     p.add_argument("overrides", nargs="*", help="Hydra overrides of the measured job")
     args = p.parse_intermixed_args()
     torch.set_num_threads(args.threads)
-    out = {**run_header(), "workers": args.workers, "cycles": args.cycles, "overrides": args.overrides}
-    out["raw_gymnasium"] = raw_gymnasium(args.seconds)
-    for parallel in (False,) if args.serial_only else (False, True):
-        name = "parallel" if parallel else "serial"
-        cfg = compose_cfg(args.workers, parallel, args.cycles, args.overrides)
-        out[f"torchrl_{name}_rollout"] = rollout_sps(cfg, args.seconds)
-        out[f"trainer_{name}"] = trainer_sps(cfg)
+    out = {**run_header(), "env": args.env, "shaping": args.shaping, "workers": args.workers,
+           "cycles": args.cycles, "overrides": args.overrides}
+    cfgs = {name: compose_cfg(args.env, args.shaping, args.workers, args.cycles,
+                              [*args.overrides, f"env.serial_env={name == 'serial_env'}"])
+            for name in ("serial_env", "batch_env")}
+    gym_id = cfgs["batch_env"].env.gym_id
+    rounds = {"raw": [], "serial_env": [], "batch_env": []}
+    for _ in range(args.repeats):
+        rounds["raw"].append(raw_gymnasium(gym_id, args.workers, args.seconds))
+        for name, cfg in cfgs.items():
+            rounds[name].append(rollout_sps(cfg, args.seconds))
+    out["env_steps_per_s"] = {k: [round(v, 1) for v in vs] for k, vs in rounds.items()}
+    med = {k: statistics.median(vs) for k, vs in rounds.items()}
+    out["median_ratio_to_raw"] = {k: round(med[k] / med["raw"], 3) for k in ("serial_env", "batch_env")}
+    if not args.no_epoch:
+        out["trainer_epoch"] = trainer_epoch(cfgs["batch_env"])
     print(json.dumps(out, indent=1))
 
 

@@ -77,8 +77,9 @@ class PickPlaceEnvConfig:
     goal: str = "multi"  # multi: the env's own goal every episode, observed (authors' code) | single (paper's text)
     runs: int = 10  # the paper's 10 learnings per method (the root `runs` defaults to it)
     workers: int = 10  # env workers per run (the paper: ten workers)
-    parallel: bool = True  # ParallelEnv (one process per env) | SerialEnv (this process)
+    parallel: bool = True  # ParallelEnv (one process per env) | FetchBatchEnv (all envs in this process)
     mp_start_method: Optional[str] = None  # ParallelEnv's start method; null = torchrl's default (spawn)
+    serial_env: bool = False  # parallel=false: TorchRL's SerialEnv of GymEnv copies instead (same data, slower)
     max_steps: int = 50  # episode length (a truncation; the task never terminates)
     epochs: int = 200  # the paper's epoch budget of this domain (the root `epochs` defaults to it)
     fix_goal: bool = True  # goal=single: one goal per run

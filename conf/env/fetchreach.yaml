@@ -12,5 +12,5 @@ gym_id: FetchReach-v4   # 10-dim observation (gripper only), 3-dim goal
 goal: multi
 runs: 3                 # three independent learnings
 workers: 2              # env workers per run: one cycle = 2 episodes (Baselines' rollout_batch_size 2, one CPU)
-parallel: false         # SerialEnv: on a small machine worker processes cost more than they save
+parallel: false         # FetchBatchEnv in this process: on a small machine worker processes cost more than they save
 epochs: 5

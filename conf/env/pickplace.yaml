@@ -17,8 +17,9 @@ gym_id: FetchPickAndPlace-v4  # the gymnasium-robotics task (the authors: gym's 
 goal: multi             # multi: the env's own goal every episode, observed (authors' code) | single: the paper's text
 runs: 10                # "the learning repeated 10 times"; the root `runs` defaults to it (runs=2 overrides)
 workers: 6              # env workers per run: the authors' `mpiexec -n 6` (one env each); the paper's text says ten
-parallel: true          # true: ParallelEnv, one process per env | false: SerialEnv in this process
+parallel: true          # true: ParallelEnv, one process per env | false: FetchBatchEnv, all envs in this process
 mp_start_method: null   # ParallelEnv's start method: null = torchrl's default (spawn) | fork | forkserver
+serial_env: false       # parallel=false: TorchRL's SerialEnv of GymEnv copies instead of FetchBatchEnv (the same data, slower)
 max_steps: 50           # 50-step episodes, a truncation (the task never terminates)
 epochs: 200             # the authors' --num_timesteps=5e5 (see above) and the paper's budget
 fix_goal: true          # goal=single: one goal per run ...

@@ -305,22 +305,34 @@ def make_fetch_env(base_id: str = "FetchPickAndPlace-v4", task_seed: int = 0, ma
 
 def make_fetch_batch(base_id: str, task_seeds: Sequence[int], workers: int, max_steps: int = 50,
                      parallel: bool = True, seed: int = 0, fix_goal: bool = True, fix_object: bool = True,
-                     device: str = "cpu", mp_start_method: str | None = None, goal: str = "single"):
+                     device: str = "cpu", mp_start_method: str | None = None, goal: str = "single",
+                     serial_env: bool = False):
     """``len(task_seeds)`` runs x ``workers`` env workers in one batched env of ``R * W`` envs.
 
     Env ``b`` belongs to run ``b // workers`` (run-major); all workers of a run share its task.
     ``parallel`` gives a ``ParallelEnv`` (one process per env, started by ``mp_start_method``:
-    None is torchrl's default, spawn), otherwise a ``SerialEnv`` (in this process).
-    Worker ``b`` is seeded ``seed + b`` (the env's own generator; with a fixed task it only
-    matters for tasks that keep some randomness; with ``goal="multi"`` it draws every goal).
+    None is torchrl's default, spawn), otherwise all envs step in this process: a
+    :class:`~srs_torchrl.envs.fetch_batch.FetchBatchEnv` (one TensorDict per batched step), or with
+    ``serial_env`` TorchRL's ``SerialEnv`` of ``GymEnv`` copies, which gives the same tensordicts
+    more slowly (kept for comparisons: ``benchmarks/pickplace_throughput.py``).
+    Worker ``b`` is seeded with the ``b``-th seed of TorchRL's chain from ``seed`` (the env's own
+    generator; with a fixed task it only matters for tasks that keep some randomness; with
+    ``goal="multi"`` it draws every goal).
     """
     from torchrl.envs import ParallelEnv, SerialEnv
+
+    from srs_torchrl.envs.fetch_batch import FetchBatchEnv
 
     if workers < 1:
         raise ValueError(f"env.workers={workers} must be >= 1")
     if len(task_seeds) < 1:
         raise ValueError("need at least one run")
     register_single_goal(base_id)  # fail here, with a clear message, on a bad id
+    if not parallel and not serial_env:
+        env = FetchBatchEnv(base_id, [int(s) for s in task_seeds for _ in range(workers)], max_steps=max_steps,
+                            goal=goal, fix_goal=fix_goal, fix_object=fix_object, device=device)
+        env.set_seed(int(seed))
+        return env
     fns, kwargs = [], []
     for s in task_seeds:
         for _ in range(workers):

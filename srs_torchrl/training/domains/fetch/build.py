@@ -93,7 +93,7 @@ def build_fetch_experiment(cfg: DictConfig) -> OffPolicyExperiment:
     seeds = [fetch_task_seed(cfg.seed, r) for r in range(learnings)]
     base = make_fetch_batch(spec.gym_id, seeds, w, max_steps=spec.max_steps, parallel=ec.parallel, seed=cfg.seed,
                             fix_goal=ec.fix_goal, fix_object=ec.fix_object, device=spec.device,
-                            mp_start_method=ec.mp_start_method, goal=ec.goal)
+                            mp_start_method=ec.mp_start_method, goal=ec.goal, serial_env=ec.serial_env)
     transforms = [StepCounter(max_steps=spec.max_steps)]
     reward_keys = ["reward"]
     shaping = potential = None
