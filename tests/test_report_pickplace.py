@@ -117,3 +117,18 @@ def test_the_single_goal_presets_run_on_a_tiny_budget(tmp_path):
         run_ok("srs_torchrl.train", f"experiment={preset}", *TINY, f"hydra.run.dir={job}")
         text = (job / "config.yaml").read_text()
         assert (job / "summary.json").is_file() and "goal: single" in text and "her: none" in text
+
+
+def test_paper_pickplace_runs_through_the_submitit_local_launcher(tmp_path):
+    """The full study's command with Hydra's submitit launcher (a real local executor: one task
+    process per job), at a tiny budget and two of the four methods: both jobs finish and the report
+    reads them, as it would a Slurm sweep's folder."""
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    sweep = tmp_path / "sweep"
+    run_ok("srs_torchrl.train", "experiment=paper_pickplace", "shaping=none,hsrs", "hydra/launcher=submitit_local",
+           "hydra.launcher.timeout_min=10", *TINY, f"hydra.sweep.dir={sweep}")
+    jobs = sorted(d.name.split("_")[2] for d in sweep.iterdir() if (d / "epochs.csv").is_file())
+    assert jobs == ["hsrs", "none"]
+    assert len(list((sweep / ".submitit").glob("*/*_result.pkl"))) == 2  # run by submitit's executor
+    r = run_ok("srs_torchrl.report", str(sweep), "--out", str(tmp_path / "report"))
+    assert "## pickplace" in r.stdout and "HSRS" in r.stdout
