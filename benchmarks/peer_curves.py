@@ -1,0 +1,75 @@
+"""Test success against training env steps: our Fetch jobs beside the SB3 peer's runs, in one figure.
+
+    python benchmarks/peer_curves.py --ours JOB [JOB ...] --sb3 DIR [DIR ...] --out curves.png [--title T]
+
+``JOB``: a job folder of ``python -m srs_torchrl.train`` (its ``epochs.csv``: one line per run, the
+``env_steps`` column is a run's training env steps); ``DIR``: an output folder of
+``benchmarks/sb3_her_fetch.py`` (``sb3_epochs.csv``). Also writes the points as ``<out>.csv``
+(source, seed, run, epoch, train_env_steps, test_success_rate).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+
+def our_curves(job: Path) -> list[dict]:
+    import yaml
+
+    seed = yaml.safe_load((job / "config.yaml").read_text()).get("seed")
+    rows = list(csv.DictReader((job / "epochs.csv").open()))
+    return [{"source": "srs_torchrl", "seed": seed, "run": int(r["run"]), "epoch": int(r["epoch"]),
+             "train_env_steps": int(float(r["env_steps"])), "test_success_rate": float(r["test_success_rate"])}
+            for r in rows]
+
+
+def sb3_curves(out: Path) -> list[dict]:
+    seed = json.loads((out / "sb3_config.json").read_text())["seed"]
+    return [{"source": "sb3", "seed": int(seed), "run": 0, "epoch": int(r["epoch"]),
+             "train_env_steps": int(r["train_env_steps"]), "test_success_rate": float(r["test_success_rate"])}
+            for r in csv.DictReader((out / "sb3_epochs.csv").open())]
+
+
+def main(argv=None):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--ours", nargs="*", type=Path, default=[])
+    p.add_argument("--sb3", nargs="*", type=Path, default=[])
+    p.add_argument("--out", required=True, type=Path)
+    p.add_argument("--title", default="FetchPush-v4, DDPG + HER")
+    args = p.parse_args(argv)
+    points = [pt for j in args.ours for pt in our_curves(j)] + [pt for d in args.sb3 for pt in sb3_curves(d)]
+    if not points:
+        raise SystemExit("nothing to draw: give --ours and/or --sb3 folders")
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    lines = {}
+    for pt in points:
+        lines.setdefault((pt["source"], pt["seed"], pt["run"]), []).append(pt)
+    for (source, seed, run), pts in sorted(lines.items(), key=lambda kv: str(kv[0])):
+        pts.sort(key=lambda q: q["train_env_steps"])
+        ax.plot([q["train_env_steps"] for q in pts], [q["test_success_rate"] for q in pts],
+                "-" if source == "srs_torchrl" else "--", marker="o", markersize=3,
+                label=f"{source} seed {seed}" + (f" run {run}" if run else ""))
+    ax.set_xlabel("training env steps per run")
+    ax.set_ylabel("test success rate")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title(args.title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out, dpi=120)
+    with args.out.with_suffix(".csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(points[0]))
+        w.writeheader()
+        w.writerows(points)
+
+
+if __name__ == "__main__":
+    main()
