@@ -152,9 +152,9 @@ def test_submitit_local_launcher(tmp_path):
 
 def test_every_experiment_preset_runs_on_a_tiny_budget(tmp_path):
     sweep = tmp_path / "sweep"
-    # the epoch-budget presets (paper_pickplace, pickplace_single_goal, fetchreach_single_goal) run in
-    # tests/test_report_pickplace.py
-    epoch_presets = ["*pickplace*", "fetchreach*"]
+    # the epoch-budget presets (paper_pickplace, pickplace_single_goal, pickplace_folded,
+    # fetchreach_single_goal, fetchpush_folded) run in tests/test_report_pickplace.py
+    epoch_presets = ["*pickplace*", "fetchreach*", "fetchpush*"]
     run_ok("srs_torchrl.train", "-m", f"experiment=glob(*,exclude=[{','.join(epoch_presets)}])", "runs=1",
            "episodes=2", "env.max_steps=30", "progress=false", "logger=none", f"hydra.sweep.dir={sweep}")
     jobs = list(sweep.glob("*/summary.json"))

@@ -132,3 +132,25 @@ def test_paper_pickplace_runs_through_the_submitit_local_launcher(tmp_path):
     assert len(list((sweep / ".submitit").glob("*/*_result.pkl"))) == 2  # run by submitit's executor
     r = run_ok("srs_torchrl.report", str(sweep), "--out", str(tmp_path / "report"))
     assert "## pickplace" in r.stdout and "HSRS" in r.stdout
+
+
+def test_the_folded_presets_run_at_their_configuration(tmp_path):
+    """experiment=fetchpush_folded (one job) and experiment=pickplace_folded (the four methods), on a
+    tiny budget but with the presets' batch of 2048 and one episode per worker and cycle."""
+    import yaml
+
+    tiny = [t for t in TINY if not t.startswith(("env.workers", "agent.batch_size"))]
+    job = tmp_path / "push"
+    run_ok("srs_torchrl.train", "experiment=fetchpush_folded", *tiny, "env.workers=2", f"hydra.run.dir={job}")
+    cfg = yaml.safe_load((job / "config.yaml").read_text())
+    assert (job / "summary.json").is_file() and cfg["env"]["gym_id"] == "FetchPush-v4"
+    assert cfg["agent"]["batch_size"] == 2048 and cfg["agent"]["her"] == "future" and cfg["shaping"]["name"] == "none"
+    sweep = tmp_path / "sweep"
+    run_ok("srs_torchrl.train", "experiment=pickplace_folded", *tiny, "env.workers=2", f"hydra.sweep.dir={sweep}")
+
+    jobs = {d.name.split("_")[2]: yaml.safe_load((d / "config.yaml").read_text())
+            for d in sweep.iterdir() if (d / "epochs.csv").is_file()}
+    assert set(jobs) == {"none", "hsrs", "rsrs", "nrs"}
+    for cfg in jobs.values():
+        assert cfg["agent"]["batch_size"] == 2048 and cfg["agent"]["her"] == "future"
+        assert cfg["agent"]["rollouts_per_cycle"] == 1 and cfg["env"]["parallel"] is False
