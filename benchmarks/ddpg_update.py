@@ -11,7 +11,8 @@ random ``[R, B]`` batch (sampling is ``benchmarks/her_sample.py``'s), timed
   trainer runs them;
 * ``sequential``: R one-run modules, stepped one after another on their ``[1, B]`` rows;
 
-median ms per step over ``--steps`` steps after 3 warm-up steps, rounds of the two interleaved.
+median ms per step over ``--steps`` steps of each, the two alternated step by step (after 3
+warm-up steps each), so that the machine's load hits both alike.
 ``gflops`` is the step's matmul floating-point operations over the batched step's time, counted
 from the layer sizes (per sample: 6 critic and 4 actor forward-equivalents, less the first layers'
 unneeded input gradients; elementwise work uncounted), a count checked against
@@ -105,6 +106,21 @@ def timed(fn, steps: int) -> float:
     return 1000 * statistics.median(times)
 
 
+def interleaved(a, b, steps: int) -> tuple[float, float]:
+    """Median ms of ``a`` and of ``b`` over ``steps`` calls each, alternated call by call (after 3
+    warm-up calls each), so that a change of the machine's load hits both alike."""
+    for _ in range(3):
+        a()
+        b()
+    ta, tb = [], []
+    for _ in range(steps):
+        for fn, times in ((a, ta), (b, tb)):
+            t = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t)
+    return 1000 * statistics.median(ta), 1000 * statistics.median(tb)
+
+
 def matmul_peak(batch: int, reps: int = 30) -> dict:
     out = {}
     for name, (m, k, n) in {"update_shape": (batch, 256, 256), "square_2048": (2048, 2048, 2048)}.items():
@@ -119,7 +135,6 @@ def main():
     p.add_argument("--runs", type=int, nargs="+", default=[1, 4, 10])
     p.add_argument("--batch", type=int, nargs="+", default=[256, 1536, 2048])
     p.add_argument("--steps", type=int, default=20)
-    p.add_argument("--rounds", type=int, default=2)
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
@@ -137,11 +152,7 @@ def main():
                 for (lo, op), row in zip(singles, rows):
                     step(lo, op, row)
 
-            batched, seq = [], []
-            for _ in range(args.rounds):
-                batched.append(timed(lambda: step(loss, opts, td), args.steps))
-                seq.append(timed(sequential, args.steps))
-            b_ms, s_ms = min(batched), min(seq)
+            b_ms, s_ms = interleaved(lambda: step(loss, opts, td), sequential, args.steps)
             out["cases"].append({"runs": runs, "batch": batch, "batched_ms": round(b_ms, 2),
                                  "sequential_ms": round(s_ms, 2), "batched_ms_per_run": round(b_ms / runs, 2),
                                  "sequential_ms_per_run": round(s_ms / runs, 2),

@@ -2,8 +2,9 @@
 
     python benchmarks/peer_curves.py --ours JOB [JOB ...] --sb3 DIR [DIR ...] --out curves.png [--title T]
 
-``JOB``: a job folder of ``python -m srs_torchrl.train`` (its ``epochs.csv``: one line per run, the
-``env_steps`` column is a run's training env steps); ``DIR``: an output folder of
+``JOB``: a job folder of ``python -m srs_torchrl.train`` (its ``epochs.csv``, or ``epochs.csv.partial``
+of a job stopped by its time limit: one line per run and epoch, the ``env_steps`` column is a run's
+training env steps); ``DIR``: an output folder of
 ``benchmarks/sb3_her_fetch.py`` (``sb3_epochs.csv``). Also writes the points as ``<out>.csv``
 (source, seed, run, epoch, train_env_steps, test_success_rate).
 """
@@ -19,7 +20,10 @@ def our_curves(job: Path) -> list[dict]:
     import yaml
 
     seed = yaml.safe_load((job / "config.yaml").read_text()).get("seed")
-    rows = list(csv.DictReader((job / "epochs.csv").open()))
+    path = job / "epochs.csv"
+    if not path.is_file():  # a job stopped by its time limit (SIGINT/SIGTERM) leaves its epochs so far
+        path = job / "epochs.csv.partial"
+    rows = list(csv.DictReader(path.open()))
     return [{"source": "srs_torchrl", "seed": seed, "run": int(r["run"]), "epoch": int(r["epoch"]),
              "train_env_steps": int(float(r["env_steps"])), "test_success_rate": float(r["test_success_rate"])}
             for r in rows]

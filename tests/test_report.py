@@ -161,7 +161,7 @@ def test_every_experiment_preset_runs_on_a_tiny_budget(tmp_path):
     # one job per preset: fourrooms_authors, pinball_authors, paper_*, eta_grid_* (their own sweeps
     # are not expanded inside a command-line sweep over presets)
     presets = [p for p in Path(CONF_DIR, "experiment").glob("*.yaml")
-               if "pickplace" not in p.stem and not p.stem.startswith("fetchreach")]
+               if "pickplace" not in p.stem and not p.stem.startswith(("fetchreach", "fetchpush"))]
     assert len(jobs) == len(presets)
 
 
