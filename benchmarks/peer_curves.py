@@ -1,6 +1,6 @@
 """Test success against training env steps: our Fetch jobs beside the SB3 peer's runs, in one figure.
 
-    python benchmarks/peer_curves.py --ours JOB [JOB ...] --sb3 DIR [DIR ...] --out curves.png [--title T]
+    python benchmarks/peer_curves.py --ours JOB [JOB ...] --sb3 DIR [DIR ...] --out curves.png [--title T] [--mean]
 
 ``JOB``: a job folder of ``python -m srs_torchrl.train`` (its ``epochs.csv``, or ``epochs.csv.partial``
 of a job stopped by its time limit: one line per run and epoch, the ``env_steps`` column is a run's
@@ -14,6 +14,8 @@ import argparse
 import csv
 import json
 from pathlib import Path
+
+import numpy as np
 
 
 def our_curves(job: Path) -> list[dict]:
@@ -47,6 +49,7 @@ def main(argv=None):
     p.add_argument("--sb3", nargs="*", type=Path, default=[])
     p.add_argument("--out", required=True, type=Path)
     p.add_argument("--title", default="FetchPush-v4, DDPG + HER")
+    p.add_argument("--mean", action="store_true", help="one line per source (mean over runs, S.D. band)")
     args = p.parse_args(argv)
     points = [pt for j in args.ours for pt in our_curves(j)] + [pt for d in args.sb3 for pt in sb3_curves(d)]
     if not points:
@@ -55,7 +58,20 @@ def main(argv=None):
     lines = {}
     for pt in points:
         lines.setdefault((pt["source"], pt["seed"], pt["run"]), []).append(pt)
-    for (source, seed, run), pts in sorted(lines.items(), key=lambda kv: str(kv[0])):
+    if args.mean:  # one line per source: the mean over its runs, +- one S.D. shaded
+        for source in sorted({k[0] for k in lines}):
+            by_step = {}
+            for key, pts in lines.items():
+                for q in pts if key[0] == source else []:
+                    by_step.setdefault(q["train_env_steps"], []).append(q["test_success_rate"])
+            steps = sorted(by_step)
+            mean = np.array([np.mean(by_step[x]) for x in steps])
+            sd = np.array([np.std(by_step[x], ddof=1) if len(by_step[x]) > 1 else 0.0 for x in steps])
+            n = sum(1 for k in lines if k[0] == source)
+            (line,) = ax.plot(steps, mean, "-" if source == "srs_torchrl" else "--", marker="o", markersize=3,
+                              label=f"{source} (mean of {n} runs, +- S.D.)")
+            ax.fill_between(steps, mean - sd, mean + sd, color=line.get_color(), alpha=0.15)
+    for (source, seed, run), pts in sorted(lines.items(), key=lambda kv: str(kv[0])) if not args.mean else []:
         pts.sort(key=lambda q: q["train_env_steps"])
         ax.plot([q["train_env_steps"] for q in pts], [q["test_success_rate"] for q in pts],
                 "-" if source == "srs_torchrl" else "--", marker="o", markersize=3,

@@ -9,7 +9,7 @@ SB3 can: ``n_envs`` envs (our workers) in a ``DummyVecEnv``; one "cycle" is one 
 every env (``train_freq=(50, "step")``: SB3 counts steps of the vector env) followed by ``batches``
 gradient steps of ``batch_size`` (``gradient_steps``): the same ratio of gradient steps to env steps;
 ``future`` relabelling with k = 4; 3 x 256 actor and critic; learning rates 1e-3; gamma 0.98; tau
-0.05; Gaussian action noise of 0.2; learning from the end of the first cycle (whose actions SB3
+0.05 (``--tau``); Gaussian action noise of 0.2; learning from the end of the first cycle (whose actions SB3
 makes uniformly random: ``learning_starts``); and, unless
 ``--no-normalize``, running normalisation of the observation entries (``VecNormalize``: mean/std,
 clipped to +-5, as Baselines' normaliser; the buffer keeps raw observations and SB3 normalises
@@ -19,7 +19,8 @@ normalisation statistics; success = the last step's ``is_success``, as our train
 
 What stays different from Baselines (and from us): SB3's DDPG has no action L2 penalty, no clipping
 of the TD target, no share of uniformly random actions (our ``random_eps`` 0.3), updates its
-targets after every gradient step (ours: once per cycle, polyak 0.95), and its policy sees the
+targets after every gradient step (ours: once per cycle, polyak 0.95; ``--tau 0.00128`` moves them as
+far per cycle), and its policy sees the
 achieved goal too (``MultiInputPolicy`` concatenates every entry; ours sees observation and goal).
 
 Writes ``DIR/sb3_epochs.csv`` (epoch, train_env_steps, test_success_rate, wall_s) and
@@ -81,6 +82,8 @@ def main(argv=None):
     p.add_argument("--test-rollouts", type=int, default=10)
     p.add_argument("--buffer-size", type=int, default=1_000_000)
     p.add_argument("--no-normalize", action="store_true")
+    p.add_argument("--tau", type=float, default=0.05, help="SB3's soft target update, after every gradient step "
+                   "(ours: 0.05 once per cycle; 1 - 0.95 ** (1 / batches) = 0.00128 moves the targets as far per cycle)")
     p.add_argument("--threads", type=int, default=1)
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -95,7 +98,7 @@ def main(argv=None):
     action_dim = venv.action_space.shape[0]
     model = DDPG(
         "MultiInputPolicy", venv, learning_rate=1e-3, buffer_size=args.buffer_size,
-        learning_starts=args.n_envs * 50 - 1, batch_size=args.batch_size, tau=0.05, gamma=0.98,
+        learning_starts=args.n_envs * 50 - 1, batch_size=args.batch_size, tau=args.tau, gamma=0.98,
         train_freq=(50, "step"), gradient_steps=args.batches,
         action_noise=NormalActionNoise(np.zeros(action_dim), 0.2 * np.ones(action_dim)),
         replay_buffer_class=HerReplayBuffer,

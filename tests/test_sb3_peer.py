@@ -45,3 +45,5 @@ def test_sb3_peer_keeps_our_epoch_structure_and_the_figure_draws_both(tmp_path):
     ours = [p for p in points if p["source"] == "srs_torchrl"]
     assert [int(p["train_env_steps"]) for p in ours] == [200, 400]  # the same axis as SB3's
     assert {p["source"] for p in points} == {"srs_torchrl", "sb3"} and json.loads((out / "sb3_config.json").read_text())
+    _load("peer_curves").main(["--ours", str(job), "--sb3", str(out), "--out", str(fig), "--mean"])
+    assert fig.is_file()
