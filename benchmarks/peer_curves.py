@@ -32,8 +32,10 @@ def our_curves(job: Path) -> list[dict]:
 
 
 def sb3_curves(out: Path) -> list[dict]:
-    seed = json.loads((out / "sb3_config.json").read_text())["seed"]
-    return [{"source": "sb3", "seed": int(seed), "run": 0, "epoch": int(r["epoch"]),
+    config = json.loads((out / "sb3_config.json").read_text())
+    seed, tau = config["seed"], float(config.get("tau", 0.05))
+    source = "sb3" if tau == 0.05 else f"sb3 tau {tau:g}"  # a variant of the peer is its own line
+    return [{"source": source, "seed": int(seed), "run": 0, "epoch": int(r["epoch"]),
              "train_env_steps": int(r["train_env_steps"]), "test_success_rate": float(r["test_success_rate"])}
             for r in csv.DictReader((out / "sb3_epochs.csv").open())]
 
