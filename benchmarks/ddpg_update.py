@@ -17,7 +17,9 @@ warm-up steps each), so that the machine's load hits both alike.
 from the layer sizes (per sample: 6 critic and 4 actor forward-equivalents, less the first layers'
 unneeded input gradients; elementwise work uncounted), a count checked against
 ``torch.utils.flop_counter`` on one network's forward and backward; ``peak`` is the best GFLOP/s of
-``torch.mm`` on [B, 256] x [256, 256] (the update's own matmul shape) and on 2048^2 squares.
+``torch.mm`` on [B, 256] x [256, 256] (the update's own matmul shape) and on 2048^2 squares; ``layer``
+compares one hidden layer's ``baddbmm`` over the most runs with a loop of ``addmm``s; ``--profile``
+prints where one run's step at the largest batch spends its time.
 """
 from __future__ import annotations
 
@@ -121,6 +123,32 @@ def interleaved(a, b, steps: int) -> tuple[float, float]:
     return 1000 * statistics.median(ta), 1000 * statistics.median(tb)
 
 
+def layer_rows(runs: int, batch: int, steps: int) -> dict:
+    """Forward and backward of one hidden layer of ``runs`` runs: ``baddbmm`` over ``[R, 256, 256]``
+    weights (``RunMLP``) against a loop of ``runs`` ``addmm``s, median ms, alternated."""
+    h = torch.randn(runs, batch, 256, requires_grad=True)
+    w = torch.randn(runs, 256, 256, requires_grad=True)
+    b = torch.randn(runs, 1, 256, requires_grad=True)
+    batched, looped = interleaved(lambda: torch.baddbmm(b, h, w).sum().backward(),
+                                  lambda: torch.stack([torch.addmm(b[r], h[r], w[r]) for r in range(runs)])
+                                  .sum().backward(), steps)
+    return {"runs": runs, "batch": batch, "baddbmm_ms": round(batched, 1), "addmm_loop_ms": round(looped, 1)}
+
+
+def profile_step(batch: int, steps: int = 5, rows: int = 12) -> str:
+    """``torch.profiler``'s table of one-run steps at ``batch``, by operator self time."""
+    from torch.profiler import ProfilerActivity, profile
+
+    loss, opts = make_learner(1)
+    td = make_batch(1, batch)
+    for _ in range(3):
+        step(loss, opts, td)
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for _ in range(steps):
+            step(loss, opts, td)
+    return prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=rows)
+
+
 def matmul_peak(batch: int, reps: int = 30) -> dict:
     out = {}
     for name, (m, k, n) in {"update_shape": (batch, 256, 256), "square_2048": (2048, 2048, 2048)}.items():
@@ -136,6 +164,7 @@ def main():
     p.add_argument("--batch", type=int, nargs="+", default=[256, 1536, 2048])
     p.add_argument("--steps", type=int, default=20)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--profile", action="store_true", help="also print a profile of one run's step at the largest batch")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     check_flop_formula()
@@ -159,7 +188,10 @@ def main():
                                  "gflop_per_step": round(flops / 1e9, 3),
                                  "gflops_batched": round(flops / (b_ms / 1000) / 1e9, 1)})
             print(json.dumps(out["cases"][-1]), flush=True)
+    out["layer"] = [layer_rows(max(args.runs), b, args.steps) for b in args.batch]
     print(json.dumps(out, indent=1))
+    if args.profile:
+        print(profile_step(max(args.batch)))
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Test success against training env steps: our Fetch jobs beside the SB3 peer's runs, in one figure.
 
-    python benchmarks/peer_curves.py --ours JOB [JOB ...] --sb3 DIR [DIR ...] --out curves.png [--title T] [--mean]
+    python benchmarks/peer_curves.py --ours JOB [JOB ...] --sb3 DIR [DIR ...] --out curves.png [--title T] [--mean] [--stats]
 
 ``JOB``: a job folder of ``python -m srs_torchrl.train`` (its ``epochs.csv``, or ``epochs.csv.partial``
 of a job stopped by its time limit: one line per run and epoch, the ``env_steps`` column is a run's
@@ -40,6 +40,29 @@ def sb3_curves(out: Path) -> list[dict]:
             for r in csv.DictReader((out / "sb3_epochs.csv").open())]
 
 
+def print_stats(points: list[dict]) -> None:
+    """Per source and epoch: mean (S.D.) of the runs' test success rates, and Welch's t-test p of each
+    other source against ``srs_torchrl`` at that epoch (runs with every epoch only)."""
+    from scipy import stats
+
+    runs = {}
+    for pt in points:
+        runs.setdefault((pt["source"], pt["seed"], pt["run"]), {})[pt["epoch"]] = pt["test_success_rate"]
+    epochs = sorted({pt["epoch"] for pt in points})
+    table = {}
+    for (source, _, _), rates in runs.items():
+        if all(e in rates for e in epochs):
+            table.setdefault(source, []).append([rates[e] for e in epochs])
+    ours = np.array(table.get("srs_torchrl", []))
+    for source, rows in sorted(table.items()):
+        m = np.array(rows)
+        cells = [f"{m[:, i].mean():.2f} ({m[:, i].std(ddof=1) if len(m) > 1 else 0:.2f})" for i in range(len(epochs))]
+        print(f"{source} ({len(m)} runs): " + " | ".join(cells))
+        if source != "srs_torchrl" and len(ours) > 1 and len(m) > 1:
+            ps = [stats.ttest_ind(ours[:, i], m[:, i], equal_var=False).pvalue for i in range(len(epochs))]
+            print(f"  p, srs_torchrl vs {source}: " + " | ".join(f"{p:.3g}" for p in ps))
+
+
 def main(argv=None):
     import matplotlib
 
@@ -52,6 +75,8 @@ def main(argv=None):
     p.add_argument("--out", required=True, type=Path)
     p.add_argument("--title", default="FetchPush-v4, DDPG + HER")
     p.add_argument("--mean", action="store_true", help="one line per source (mean over runs, S.D. band)")
+    p.add_argument("--stats", action="store_true",
+                   help="print per source and epoch the mean (S.D.) test success and Welch's p against srs_torchrl")
     args = p.parse_args(argv)
     points = [pt for j in args.ours for pt in our_curves(j)] + [pt for d in args.sb3 for pt in sb3_curves(d)]
     if not points:
@@ -85,6 +110,8 @@ def main(argv=None):
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
+    if args.stats:
+        print_stats(points)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=120)
     with args.out.with_suffix(".csv").open("w", newline="") as f:

@@ -21,7 +21,7 @@ def _load(name):
     return module
 
 
-def test_sb3_peer_keeps_our_epoch_structure_and_the_figure_draws_both(tmp_path):
+def test_sb3_peer_keeps_our_epoch_structure_and_the_figure_draws_both(tmp_path, capsys):
     sb3 = _load("sb3_her_fetch")
     out = tmp_path / "sb3"
     model = sb3.main(["--out", str(out), "--epochs", "2", "--cycles", "2", "--n-envs", "2", "--batch-size", "16",
@@ -45,5 +45,8 @@ def test_sb3_peer_keeps_our_epoch_structure_and_the_figure_draws_both(tmp_path):
     ours = [p for p in points if p["source"] == "srs_torchrl"]
     assert [int(p["train_env_steps"]) for p in ours] == [200, 400]  # the same axis as SB3's
     assert {p["source"] for p in points} == {"srs_torchrl", "sb3"} and json.loads((out / "sb3_config.json").read_text())
-    _load("peer_curves").main(["--ours", str(job), "--sb3", str(out), "--out", str(fig), "--mean"])
+    _load("peer_curves").main(["--ours", str(job), "--sb3", str(out), "--out", str(fig), "--mean", "--stats"])
     assert fig.is_file()
+    printed = capsys.readouterr().out
+    mean_ours = sum(float(p["test_success_rate"]) for p in ours if p["epoch"] == "1")  # one run: its own rate
+    assert f"srs_torchrl (1 runs): {mean_ours:.2f} (0.00)" in printed and "sb3 (1 runs):" in printed
