@@ -1,12 +1,18 @@
 """What SubgoalShaping adds to the step time of a TorchRL Collector over 16 Gymnasium env copies.
 
     python benchmarks/gym_shaping_overhead.py [--num-envs 16] [--frames 32000] [--repeats 5] [--tasks ...]
-                                              [--carry] [--transform-alone]
+                                              [--carry] [--transform-alone] [--layout vector|serial]
 
-For MountainCar-v0 and MiniGrid-DoorKey-5x5-v0 (flattened 7x7x3 view): the env of a Gymnasium job
-(``make_gym_env``: 16 copies in one ``SyncVectorEnv`` in TorchRL's ``GymWrapper``, ``StepCounter``,
-``RewardSum``), a uniformly random policy, ``frames-per-batch`` frames per collector batch, in three
-variants:
+For MountainCar-v0 and MiniGrid-DoorKey-5x5-v0 (flattened 7x7x3 view), a uniformly random policy,
+``frames-per-batch`` frames per collector batch, on one of two layouts of the 16 copies:
+
+- ``--layout vector`` (default): the env of a Gymnasium job (``make_gym_env``: the copies in one
+  ``SyncVectorEnv`` in TorchRL's ``GymWrapper``, ``StepCounter``, ``RewardSum``): one cheap batched
+  step, where the transform's fixed cost per batched step weighs most;
+- ``--layout serial``: TorchRL's ``SerialEnv`` of 16 ``GymWrapper`` copies (each a TorchRL env with
+  its own step), the same transforms on top: the issue's wording, "a batch of 16 GymEnv copies".
+
+In each layout, these variants:
 
 - ``plain``: no shaping, ``RewardSum(["reward"])``;
 - ``shaped``: with ``SubgoalShaping`` (a 3-subgoal box series over observation dims) and the same
@@ -37,7 +43,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from srs_torchrl.shaping import BoxAchiever, SubgoalSeries, SubgoalShaping, make_potential  # noqa: E402
-from srs_torchrl.training.domains.gym.env import make_gym_env  # noqa: E402
+from srs_torchrl.training.domains.gym.env import make_gym_env, make_one  # noqa: E402
 from srs_torchrl.training.domains.gym.spec import GymSpec  # noqa: E402
 
 TASKS = {
@@ -72,8 +78,8 @@ class CarryOnly(SubgoalShaping):
         return next_tensordict
 
 
-def make(task: str, n: int, variant: str):
-    """The env of one of ``VARIANTS``."""
+def make(task: str, n: int, variant: str, layout: str = "vector"):
+    """The env of one of ``VARIANTS`` on ``layout`` (``vector`` or ``serial``)."""
     t = TASKS[task]
     spec = GymSpec(task, n, 1, 1, 0.99, {}, **t["spec"])
     shaping = None
@@ -82,16 +88,39 @@ def make(task: str, n: int, variant: str):
         cls = CarryOnly if variant == "carry" else SubgoalShaping
         shaping = cls(series, achiever=BoxAchiever(t["hw"], indices=t["indices"]),
                       potential=make_potential("counter", 1.0), gamma=0.99)
-    return make_gym_env(spec, seed=0, shaping=shaping, env_return=variant == "job")
+    if layout == "vector":
+        return make_gym_env(spec, seed=0, shaping=shaping, env_return=variant == "job")
+    return make_serial(spec, shaping, env_return=variant == "job")
 
 
-def collector_times(task: str, n: int, frames: int, fpb: int, repeats: int, variants=VARIANTS):
+def make_serial(spec: GymSpec, shaping, env_return: bool):
+    """``SerialEnv`` of ``spec.num_envs`` ``GymWrapper`` copies with the transforms of ``make_gym_env``
+    (``StepCounter``, the shaping, ``RewardSum``, the float32 cast) on top of the batch."""
+    from torchrl.envs import Compose, DTypeCastTransform, GymWrapper, RewardSum, SerialEnv, StepCounter, TransformedEnv
+
+    def one():
+        for module in spec.imports:
+            __import__(module)
+        return GymWrapper(make_one(spec), categorical_action_encoding=True)
+
+    base = SerialEnv(spec.num_envs, one)
+    base.set_seed(0)
+    transforms = [StepCounter()] + ([] if shaping is None else [shaping])
+    transforms.append(RewardSum(in_keys=["reward", "env_reward"] if (shaping is not None and env_return) else ["reward"]))
+    dtype = base.observation_spec["observation"].dtype
+    if dtype != torch.float32:
+        transforms.append(DTypeCastTransform(dtype, torch.float32, in_keys=["observation"]))
+    return TransformedEnv(base, Compose(*transforms))
+
+
+def collector_times(task: str, n: int, frames: int, fpb: int, repeats: int, variants=VARIANTS,
+                    layout: str = "vector"):
     """``{variant: [(wall us, cpu us) per frame, one per repeat]}``, the variants' batches interleaved."""
     from torchrl.collectors import Collector
 
     collectors, batches = {}, {}
     for v in variants:
-        collectors[v] = Collector(make(task, n, v), None, frames_per_batch=fpb, total_frames=-1)  # None: random
+        collectors[v] = Collector(make(task, n, v, layout), None, frames_per_batch=fpb, total_frames=-1)  # None: random
         batches[v] = iter(collectors[v])
         next(batches[v])  # warm-up batches (the first compiles numba's kernel, builds the tables)
         next(batches[v])
@@ -140,6 +169,8 @@ def main() -> None:
     p.add_argument("--tasks", nargs="*", default=list(TASKS))
     p.add_argument("--carry", action="store_true",
                    help="also a variant that carries the transform's entries without computing them")
+    p.add_argument("--layout", choices=("vector", "serial"), default="vector",
+                   help="the 16 copies in one gymnasium vector env (a job's env) or a SerialEnv of GymWrapper copies")
     p.add_argument("--transform-alone", action="store_true",
                    help="time SubgoalShaping._step alone on one batched step instead of the collector")
     a = p.parse_args()
@@ -152,8 +183,8 @@ def main() -> None:
         return
     for task in a.tasks:
         variants = VARIANTS + (("carry",) if a.carry else ())
-        res = collector_times(task, a.num_envs, a.frames, a.frames_per_batch, a.repeats, variants)
-        print(f"{task}: {a.num_envs} copies, {a.repeats} repeats of {a.frames} frames per variant, load "
+        res = collector_times(task, a.num_envs, a.frames, a.frames_per_batch, a.repeats, variants, a.layout)
+        print(f"{task}: {a.num_envs} copies ({a.layout}), {a.repeats} repeats of {a.frames} frames per variant, load "
               f"{os.getloadavg()[0]:.2f}")
         for i, clock in enumerate(("wall", "cpu")):
             plain = [x[i] for x in res["plain"]]

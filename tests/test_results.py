@@ -3,7 +3,7 @@
 Each results folder holds the report's tables (``time_to_threshold.csv``, ``asymptotic.csv``) and,
 under ``jobs/``, every job's ``summary.json`` and ``config.yaml``. The summaries are written by the
 trainer (``srs_torchrl.metrics.summarize_runs``) and the tables by the report from the jobs'
-``episodes.csv`` (its own reader and time-to-threshold code), so recomputing every table cell from
+``episodes.csv``, or ``epochs.csv`` for a Fetch job (its own reader and time-to-threshold code), so recomputing every table cell from
 the summaries' per-run values checks both paths against each other, and that no table drifted
 from the jobs it claims to come from.
 """
@@ -56,8 +56,11 @@ def test_every_table_cell_is_recomputed_from_the_job_summaries(folder):
     pooled = {}
     for cfg, method, eta, s in _jobs(folder):
         key = (_domain(cfg), method, eta)
-        entry = pooled.setdefault(key, {"runs": [], "budget": int(cfg["episodes"]),
-                                        "asymptotic": f"asymptotic_{s.get('measure', 'steps')}"})
+        # an epoch job (Fetch) counts epochs and scores the test success rate; the others count episodes
+        epochs = cfg.get("episodes") is None
+        entry = pooled.setdefault(key, {"runs": [], "budget": int(cfg["epochs"] if epochs else cfg["episodes"]),
+                                        "asymptotic": "asymptotic_success_rate" if epochs
+                                        else f"asymptotic_{s.get('measure', 'steps')}"})
         entry["runs"] += s["per_run"]
     assert pooled, f"{folder}: no job summaries under jobs/"
     rows = list(csv.DictReader((folder / "time_to_threshold.csv").open()))
