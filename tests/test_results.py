@@ -77,7 +77,7 @@ def test_every_table_cell_is_recomputed_from_the_job_summaries(folder):
             assert int(r["runs"]) == len(values) and int(r["never_reached"]) == len(values) - len(reached)
             capped_mean, capped_sd = _mean_sd([p["budget"] if v is None else v for v in values])
             assert float(r["mean_capped"]) == pytest.approx(capped_mean, rel=1e-9)
-            assert float(r["sd_capped"]) == pytest.approx(capped_sd, rel=1e-9)
+            assert float(r["sd_capped"]) == pytest.approx(capped_sd, rel=1e-9, nan_ok=True)  # one run: nan
             if reached:
                 assert float(r["mean"]) == pytest.approx(_mean_sd(reached)[0], rel=1e-9)
             checked += 1

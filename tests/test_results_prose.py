@@ -633,3 +633,48 @@ def test_pinball_1_10_under_the_authors_convention():
     _assert_in(f"HSRS takes {float(h['mean_capped']):.2f} ({float(h['sd_capped']):.2f}) episodes against the "
                f"paper's 15.0 (32.7), and AC {float(a['mean_capped']):.2f} ({float(a['sd_capped']):.2f}) against "
                "51.7 (67.1)", folder)
+
+
+# -- pick-and-place at the folded configuration (issue 23) ----------------------------------------
+PICKPLACE = "pickplace_folded"
+PICKPLACE_LABELS = {"none": "DDPG", "hsrs": "HSRS", "rsrs": "RSRS", "nrs": "NRS"}
+
+
+def _pickplace_jobs():
+    folder = RESULTS / PICKPLACE / "jobs"
+    return sorted(p.name for p in folder.iterdir() if p.is_dir()) if folder.is_dir() else []
+
+
+@pytest.mark.parametrize("job", _pickplace_jobs())
+def test_pickplace_folded_curve_row_is_the_jobs_test_success(job):
+    """The README's per-epoch table row of each job is its summary's test success curve."""
+    s = _summary(PICKPLACE, job)
+    assert s["measured"] == "test_success_rate" and s["runs"] == 1
+    row = " | ".join(f"{v:.2f}" for v in s["success_rate_curve"])
+    _assert_in(f"| {PICKPLACE_LABELS[s['method']]} s{s['seed']} | {row} |", PICKPLACE)
+
+
+def test_pickplace_folded_thresholds_asymptote_and_the_papers_numbers():
+    """The sentence of epochs to each threshold, the asymptote and the paper's rows beside them."""
+    paper = _paper()
+    for job in _pickplace_jobs():
+        s = _summary(PICKPLACE, job)
+        label = PICKPLACE_LABELS[s["method"]]
+        ttt = s["per_run"][0]["time_to_threshold"]
+        epochs = " / ".join("never" if ttt[t] is None else str(ttt[t]) for t in ("0.2", "0.4", "0.6", "0.8"))
+        _assert_in(f"{label} s{s['seed']}: {epochs} epochs", PICKPLACE)
+        _assert_in(f"{label} s{s['seed']} {s['per_run'][0]['asymptotic_success_rate']:.2f}", PICKPLACE)
+        theirs = " / ".join(paper[("pickplace", t, label)][0] for t in ("0.2", "0.4", "0.6", "0.8"))
+        _assert_in(f"the paper's {label}: {theirs} epochs", PICKPLACE)
+        _assert_in(f"the paper's {label} {paper[('pickplace', '', label)][0]}", PICKPLACE)
+
+
+def test_pickplace_folded_epochs_in_the_authors_env_steps():
+    """Our epochs to 0.2 / 0.4 in the authors' epochs of env steps (ours 40,000, theirs 6 x 50 x 50)."""
+    ours = {}
+    for job in _pickplace_jobs():
+        s = _summary(PICKPLACE, job)
+        assert s["train_env_steps_per_run"] == 40000 * s["epochs"]
+        ttt = s["per_run"][0]["time_to_threshold"]
+        ours[PICKPLACE_LABELS[s["method"]]] = " / ".join(f"{ttt[t] * 40000 / 15000:.1f}" for t in ("0.2", "0.4"))
+    _assert_in(f"HSRS {ours['HSRS']} and DDPG {ours['DDPG']} of theirs", PICKPLACE)
