@@ -43,7 +43,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from srs_torchrl.shaping import BoxAchiever, SubgoalSeries, SubgoalShaping, make_potential  # noqa: E402
-from srs_torchrl.training.domains.gym.env import make_gym_env, make_one  # noqa: E402
+from srs_torchrl.training.domains.gym.env import job_transforms, make_gym_env, make_one  # noqa: E402
 from srs_torchrl.training.domains.gym.spec import GymSpec  # noqa: E402
 
 TASKS = {
@@ -94,9 +94,9 @@ def make(task: str, n: int, variant: str, layout: str = "vector"):
 
 
 def make_serial(spec: GymSpec, shaping, env_return: bool):
-    """``SerialEnv`` of ``spec.num_envs`` ``GymWrapper`` copies with the transforms of ``make_gym_env``
-    (``StepCounter``, the shaping, ``RewardSum``, the float32 cast) on top of the batch."""
-    from torchrl.envs import Compose, DTypeCastTransform, GymWrapper, RewardSum, SerialEnv, StepCounter, TransformedEnv
+    """``SerialEnv`` of ``spec.num_envs`` ``GymWrapper`` copies with a job's transforms
+    (``job_transforms``: the same as ``make_gym_env``'s) on top of the batch."""
+    from torchrl.envs import GymWrapper, SerialEnv, TransformedEnv
 
     def one():
         for module in spec.imports:
@@ -105,12 +105,7 @@ def make_serial(spec: GymSpec, shaping, env_return: bool):
 
     base = SerialEnv(spec.num_envs, one)
     base.set_seed(0)
-    transforms = [StepCounter()] + ([] if shaping is None else [shaping])
-    transforms.append(RewardSum(in_keys=["reward", "env_reward"] if (shaping is not None and env_return) else ["reward"]))
-    dtype = base.observation_spec["observation"].dtype
-    if dtype != torch.float32:
-        transforms.append(DTypeCastTransform(dtype, torch.float32, in_keys=["observation"]))
-    return TransformedEnv(base, Compose(*transforms))
+    return TransformedEnv(base, job_transforms(base, spec, shaping, env_return=env_return))
 
 
 def collector_times(task: str, n: int, frames: int, fpb: int, repeats: int, variants=VARIANTS,

@@ -657,6 +657,7 @@ def test_pickplace_folded_curve_row_is_the_jobs_test_success(job):
 def test_pickplace_folded_thresholds_asymptote_and_the_papers_numbers():
     """The sentence of epochs to each threshold, the asymptote and the paper's rows beside them."""
     paper = _paper()
+    assert _pickplace_jobs(), f"docs/results/{PICKPLACE}/jobs holds no job"
     for job in _pickplace_jobs():
         s = _summary(PICKPLACE, job)
         label = PICKPLACE_LABELS[s["method"]]
@@ -672,6 +673,7 @@ def test_pickplace_folded_thresholds_asymptote_and_the_papers_numbers():
 def test_pickplace_folded_epochs_in_the_authors_env_steps():
     """Our epochs to 0.2 / 0.4 in the authors' epochs of env steps (ours 40,000, theirs 6 x 50 x 50)."""
     ours = {}
+    assert _pickplace_jobs(), f"docs/results/{PICKPLACE}/jobs holds no job"
     for job in _pickplace_jobs():
         s = _summary(PICKPLACE, job)
         assert s["train_env_steps_per_run"] == 40000 * s["epochs"]

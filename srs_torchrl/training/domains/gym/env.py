@@ -101,6 +101,24 @@ def make_gym_env(spec: GymSpec, seed: int, shaping: SubgoalShaping | None = None
     if predicates:
         base.set_info_dict_reader(subgoals.info_reader((spec.num_envs,)))
     base.set_seed(seed)
+    env = TransformedEnv(base, job_transforms(base, spec, shaping, env_return=env_return))
+    env.observation_spec  # compose the specs now: bad subgoals fail here, before training
+    return env
+
+
+def job_transforms(base: EnvBase, spec: GymSpec, shaping: SubgoalShaping | None = None, *,
+                   env_return: bool = True) -> Compose:
+    """The transforms of a Gymnasium job over the batched env ``base``: ``StepCounter``, ``shaping``,
+    ``RewardSum`` (of ``env_reward`` too with shaping and ``env_return``), the float32 cast of the
+    observation and ``spec.obs_scale``. :func:`make_gym_env` puts them on its vector env;
+    ``benchmarks/gym_shaping_overhead.py`` on a ``SerialEnv`` of copies as well.
+
+    Examples:
+        >>> from srs_torchrl.training.domains.gym.spec import GymSpec
+        >>> spec = GymSpec("CartPole-v1", 2, 1, 1, 0.99, {})
+        >>> [type(t).__name__ for t in job_transforms(make_gym_env(spec, seed=0).base_env, spec)]
+        ['StepCounter', 'RewardSum']
+    """
     transforms = [StepCounter()]
     reward_keys = ["reward"]
     if shaping is not None:
@@ -115,9 +133,7 @@ def make_gym_env(spec: GymSpec, seed: int, shaping: SubgoalShaping | None = None
         transforms.append(DTypeCastTransform(dtype, torch.float32, in_keys=["observation"]))
     if spec.obs_scale is not None:
         transforms.append(ObservationNorm(loc=0.0, scale=spec.obs_scale, in_keys=["observation"]))
-    env = TransformedEnv(base, Compose(*transforms))
-    env.observation_spec  # compose the specs now: bad subgoals fail here, before training
-    return env
+    return Compose(*transforms)
 
 
 def build_gym_base_env(env_cfg: DictConfig, batch_size: int, device: str, seed: int) -> EnvBase:
