@@ -15,17 +15,21 @@ For MountainCar-v0 and MiniGrid-DoorKey-5x5-v0 (flattened 7x7x3 view), a uniform
 In each layout, these variants:
 
 - ``plain``: no shaping, ``RewardSum(["reward"])``;
-- ``shaped``: with ``SubgoalShaping`` (a 3-subgoal box series over observation dims) and the same
-  ``RewardSum(["reward"])``: the transform's own cost (its step, its state entries and ``env_reward``
-  carried through the env and the collector), what issue 24 asks (target <= 10%);
+- ``shaped``: with ``SubgoalShaping`` (a 3-subgoal box series over observation dims, the counter
+  potential) as a Gymnasium job builds it (``state_entries="auto"``, here ``"count"``: it keeps
+  ``subgoal_count`` alone) and the same ``RewardSum(["reward"])``: the transform's own cost (its step,
+  ``subgoal_count`` and ``env_reward`` carried through the env and the collector), what issue 24 asks
+  (target <= 10%);
+- ``full``: the same with ``state_entries="full"`` (the transform's default: ``subgoal_node`` and
+  ``subgoal_potential`` kept too, as for the naive or learned potential or a branching series);
 - ``job``: the shaped env as a job builds it, ``RewardSum(["reward", "env_reward"])`` (the env
   return the job logs: a second sum, two more entries);
 - ``carry`` (``--carry``): ``CarryOnly``, the shaped env's entries set to constants, no shaping
   computed (what carrying the entries costs, apart from the transform's own work).
 
-The collectors of the three variants are built once; each repeat steps ``frames`` frames of each,
-one batch of each in turn (the order alternating), so that a loaded machine's drift hits all
-three alike. Per repeat: the per-frame wall time (``perf_counter``) and the process's CPU time
+The collectors of the variants are built once; each repeat steps ``frames`` frames of each,
+one batch of each in turn (the order alternating), so that a loaded machine's drift hits them all
+alike. Per repeat: the per-frame wall time (``perf_counter``) and the process's CPU time
 (``process_time``: what the process itself spent, which a busy machine disturbs less) of each
 variant; the result is the median over repeats of (variant - plain) / plain.
 """
@@ -55,8 +59,9 @@ TASKS = {
 }
 
 
-VARIANTS = ("plain", "shaped", "job")
+VARIANTS = ("plain", "shaped", "full", "job")
 LABELS = {"shaped": "shaped, same RewardSum(['reward']) (the transform's own cost)",
+          "full": "shaped, state_entries='full' (node and potential kept too)",
           "job": "job env, RewardSum(['reward', 'env_reward']) (+ the env-return sum)",
           "carry": "carry, the transform's entries set to constants (what carrying them costs)"}
 
@@ -87,7 +92,8 @@ def make(task: str, n: int, variant: str, layout: str = "vector"):
         series = SubgoalSeries.ordered([t["centres"]]).repeat(n)
         cls = CarryOnly if variant == "carry" else SubgoalShaping
         shaping = cls(series, achiever=BoxAchiever(t["hw"], indices=t["indices"]),
-                      potential=make_potential("counter", 1.0), gamma=0.99)
+                      potential=make_potential("counter", 1.0), gamma=0.99,
+                      state_entries="full" if variant in ("full", "carry") else "auto")
     if layout == "vector":
         return make_gym_env(spec, seed=0, shaping=shaping, env_return=variant == "job")
     return make_serial(spec, shaping, env_return=variant == "job")

@@ -107,6 +107,9 @@ def test_shaping_terms_through_the_generic_path_equal_hand_computed(tmp_path):
     shaping_cfg = dict(potential="counter", eta=2.0, terminal_potential="zero", variant="paper", learned_lr=0.1,
                        learned_init=0.0)
     x = GymExperiment(spec, None, torch.tensor([0]), series, achiever, shaping_cfg)
+    assert x.shaping_for(0).state_entries == "count"  # the counter on an ordered series: subgoal_count alone
+    naive = GymExperiment(spec, None, torch.tensor([0]), series, achiever, {**shaping_cfg, "potential": "naive"})
+    assert naive.shaping_for(0).state_entries == "full"
     env = make_gym_env(spec, seed=3, shaping=x.shaping_for(0))
     actions = torch.tensor([2] * 18 + [0] * 12 + [2] * 30)  # push right, back, right: crosses two truncations
 
@@ -121,6 +124,7 @@ def test_shaping_terms_through_the_generic_path_equal_hand_computed(tmp_path):
     assert torch.allclose(got, want, atol=1e-5), (got - want).abs().max()
     counts = td["next", "subgoal_count"].squeeze(-1)
     assert int(counts.max()) >= 2 and bool((td["next", "truncated"]).any())  # the path is exercised
+    assert "subgoal_node" not in td["next"].keys() and "subgoal_potential" not in td["next"].keys()
 
 
 def test_shaping_through_the_cli(tmp_path):

@@ -14,12 +14,18 @@ from srs_torchrl.shaping.potentials import CounterPotential, NaivePotential, Nai
 from srs_torchrl.shaping.series import SubgoalSeries
 from srs_torchrl.jit import njit, numba_available
 
-__all__ = ["SubgoalShaping", "TERMINAL_POTENTIALS", "advance_subgoals", "advance_one", "initial_subgoal_state",
+__all__ = ["SubgoalShaping", "STATE_ENTRIES", "TERMINAL_POTENTIALS", "advance_subgoals", "advance_one", "initial_subgoal_state",
            "may_count_one", "lookup_step_one", "shaping_term", "shaping_term_one", "subgoal_step"]
 
 #: ``zero``: Phi(terminal) = 0 (Grzes 2017; policy invariant in episodic tasks).
 #: ``authors``: never zeroed, as in the paper authors' code.
 TERMINAL_POTENTIALS = ("zero", "authors")
+
+#: What a :class:`SubgoalShaping` keeps in the tensordict between steps: ``full`` (``subgoal_count``,
+#: ``subgoal_node``, ``subgoal_potential``), ``count`` (``subgoal_count`` alone: for the counter
+#: potential on ordered series, where the node is the count and ``Phi`` is ``eta`` times it), or
+#: ``auto`` (``count`` where it holds, else ``full``).
+STATE_ENTRIES = ("full", "count", "auto")
 
 
 def advance_subgoals(hits: torch.Tensor, node: torch.Tensor, count: torch.Tensor, successors: torch.Tensor,
@@ -226,6 +232,28 @@ class _TableCache:
                 and all(t._version == v for t, v in zip(self.tensors, self.versions)))
 
 
+def _is_chain(successors: torch.Tensor, requires: torch.Tensor | None) -> bool:
+    """Whether every row of a series is a totally ordered chain (node ``v`` leads only to ``v + 1``):
+    then the node of a history is its count."""
+    if requires is not None:
+        return False
+    k = successors.shape[-1] - 1
+    off_chain = successors.clone().bool()
+    off_chain[..., torch.arange(k), torch.arange(k) + 1] = False
+    return not bool(off_chain.any())
+
+
+def _count_state_refusal(potential: Potential, successors: torch.Tensor, requires: torch.Tensor | None) -> str | None:
+    """Why ``state_entries="count"`` cannot hold (None where it can): ``Phi`` must be a function of the
+    count alone (the counter potential) and the node the count (an ordered series)."""
+    if type(potential) is not CounterPotential:
+        return (f"the {type(potential).__name__} is not a function of the count alone (only the counter potential "
+                "is): its Phi must be carried")
+    if not _is_chain(successors, requires):
+        return "the series is not ordered (a branching path or a partial order): its node must be carried"
+    return None
+
+
 def _has_cycle(successors: torch.Tensor) -> bool:
     """Whether the graph of a path series (``[R, V, V]``: node ``v`` to node ``j >= 1``) has a cycle
     in any row: then a count may grow past the number of subgoals."""
@@ -241,7 +269,8 @@ def _has_cycle(successors: torch.Tensor) -> bool:
 @njit
 def table_step_kernel(obs, cols, box, centres, half_widths, valid, node, count, phi, terminated, reward,
                       new_node_t, new_count_t, phi_t, row_entries, num_nodes, num_masks, max_count, gamma,
-                      zero_terminal, out_node, out_count, out_phi, out_reward):  # pragma: no cover - compiled
+                      zero_terminal, phi_by_count, out_node, out_count, out_phi,
+                      out_reward):  # pragma: no cover - compiled
     """One step of :class:`SubgoalShaping` by its lookup tables for an exact or box achiever, all
     envs in one call (the rule of ``_step``'s torch path, the same arithmetic): the hits of
     ``obs[:, cols]`` (``|x - c| <= w`` on every dim for a box, ``x == c`` else; ``obs`` already in the
@@ -249,7 +278,9 @@ def table_step_kernel(obs, cols, box, centres, half_widths, valid, node, count, 
     ``(new_node, new_count, Phi')``, then ``reward + (gamma * Phi' - Phi)`` in float32 (``Phi' = 0``
     at a termination when ``zero_terminal``). Writes ``out_node``, ``out_count`` (int64) and ``out_phi``
     (``Phi'``), ``out_reward`` (the shaped reward; float32), each ``[n, 1]``; returns False (and stops) where a
-    count or node lies outside the tables (``0..max_count``, ``0..num_nodes - 1``)."""
+    count or node lies outside the tables (``0..max_count``, ``0..num_nodes - 1``). With ``phi_by_count``
+    (``state_entries="count"``), ``phi`` is ``[max_count + 1, 1]``, ``Phi`` of each count, read at the
+    env's count (and ``node`` is the count)."""
     n = obs.shape[0]
     num_subgoals = centres.shape[1]
     g32 = np.float32(gamma)
@@ -280,7 +311,8 @@ def table_step_kernel(obs, cols, box, centres, half_widths, valid, node, count, 
         phi_next = phi_t[index]
         out_phi[i, 0] = phi_next
         end = np.float32(0.0) if (zero_terminal and terminated[i, 0]) else phi_next
-        out_reward[i, 0] = reward[i, 0] + np.float32(g32 * end - phi[i, 0])
+        phi_now = phi[count[i, 0], 0] if phi_by_count else phi[i, 0]
+        out_reward[i, 0] = reward[i, 0] + np.float32(g32 * end - phi_now)
     return True
 
 
@@ -318,6 +350,13 @@ class SubgoalShaping(Transform):
         count_key, node_key, potential_key: the entries this transform maintains.
         terminated_key: the termination entry (truncation is not termination).
         done_key: the done entry (ends an episode: a learned potential closes its segment).
+        state_entries: which of them it keeps (:data:`STATE_ENTRIES`): ``"full"`` (default) all
+            three; ``"count"`` only ``count_key``, for the counter potential on ordered series
+            (the node is then the count and ``Phi`` is ``eta`` times it; anything else is refused,
+            naming why): the same rewards and counts with two entries fewer for the env, the
+            collector and a replay buffer to carry (each costs TorchRL ~95 Python calls per batched
+            step, ~3% of a cheap env's; ``docs/benchmarks.md``); ``"auto"``: ``"count"`` where it
+            holds, else ``"full"`` (what a Gymnasium job uses). :attr:`state_entries` says which.
 
     A learned potential (a table over nodes ``0..K``) takes ordered or branching series; a
     partial order (``2**K`` abstract states) is refused.
@@ -352,6 +391,7 @@ class SubgoalShaping(Transform):
         potential_key: NestedKey = "subgoal_potential",
         terminated_key: NestedKey = "terminated",
         done_key: NestedKey = "done",
+        state_entries: str = "full",
     ):
         if not isinstance(series, SubgoalSeries):
             raise ValueError(f"series must be a SubgoalSeries, got {type(series).__name__}")
@@ -363,12 +403,21 @@ class SubgoalShaping(Transform):
                           ("env_reward_key", env_reward_key)):
             if not isinstance(key, (str, tuple)):
                 raise ValueError(f"{name} must be a string or a tuple of strings, got {key!r}")
+        if state_entries not in STATE_ENTRIES:
+            raise ValueError(f"state_entries={state_entries!r}: expected one of {STATE_ENTRIES}")
+        potential = CounterPotential(1.0) if potential is None else potential
+        refusal = _count_state_refusal(potential, series.successors, series.requires)
+        if state_entries == "count" and refusal is not None:
+            raise ValueError(f"state_entries='count' keeps only {count_key!r}, but {refusal}: use state_entries='full'")
+        count_only = state_entries == "count" or (state_entries == "auto" and refusal is None)
         super().__init__(
             in_keys=[in_key, reward_key],
-            out_keys=[reward_key, env_reward_key, count_key, node_key, potential_key],
+            out_keys=[reward_key, env_reward_key, count_key] + ([] if count_only else [node_key, potential_key]),
         )
         self.achiever = ExactAchiever() if achiever is None else achiever
-        self.potential = CounterPotential(1.0) if potential is None else potential
+        self.potential = potential
+        #: ``"full"`` or ``"count"``: the entries this transform keeps (``state_entries``, ``auto`` resolved).
+        self.state_entries = "count" if count_only else "full"
         self.gamma = float(gamma)
         self.terminal_potential = terminal_potential
         self.in_key, self.reward_key, self.env_reward_key = in_key, reward_key, env_reward_key
@@ -495,8 +544,9 @@ class SubgoalShaping(Transform):
         # h0 = [s0]: the reset observation may achieve a subgoal (computed for every env, kept
         # only where an env is reset).
         node0, count0, phi0 = self.initial_state(tensordict_reset.get(self.in_key), tensordict_reset.batch_size)
-        for key, dtype, init in ((self.count_key, torch.long, count0), (self.node_key, torch.long, node0),
-                                 (self.potential_key, torch.float32, phi0)):
+        entries = ((self.count_key, torch.long, count0), (self.node_key, torch.long, node0),
+                   (self.potential_key, torch.float32, phi0))
+        for key, dtype, init in entries[:1] if self.state_entries == "count" else entries:
             value = None if tensordict is None else tensordict.get(key, default=None)
             if value is None or reset is None:
                 value = init.to(dtype)
@@ -527,6 +577,7 @@ class SubgoalShaping(Transform):
         cache = self.__dict__.get("_table_cache")
         if cache is not None and cache.fresh(n):
             return cache.table
+        self._check_state_entries()
         pot = self.potential
         if not pot.stationary:  # a learned potential changes as it trains
             return None
@@ -553,6 +604,32 @@ class SubgoalShaping(Transform):
     def _apply(self, *args, **kwargs):
         self.__dict__.pop("_table_cache", None)
         return super()._apply(*args, **kwargs)
+
+    def _check_state_entries(self) -> None:
+        """With ``state_entries="count"``, the potential and the series must still allow it (a potential
+        or series replaced after construction would otherwise read a wrong node or ``Phi``)."""
+        if self.state_entries == "count":
+            refusal = _count_state_refusal(self.potential, self.successors, self.requires)
+            if refusal is not None:
+                raise RuntimeError(f"this SubgoalShaping keeps only {self.count_key!r} (state_entries='count'), but "
+                                   f"{refusal}: build it with state_entries='full'")
+
+    def _carried_state(self, tensordict: TensorDictBase):
+        """``(node, count, Phi)`` of the history before a step, from ``tensordict`` (``None`` for a
+        missing entry): kept entries, or, with ``state_entries="count"``, the count's node and ``Phi``."""
+        count = tensordict.get(self.count_key, None)
+        if self.state_entries == "full":
+            return tensordict.get(self.node_key, None), count, tensordict.get(self.potential_key, None)
+        if count is None:
+            return None, None, None
+        # Phi(h) as the full state stores it: the potential of (count, node = count), in float32
+        return count, count, self.potential(count, count, None, None).reshape(count.shape).to(torch.float32)
+
+    def _set_state(self, next_tensordict: TensorDictBase, node, count, phi) -> None:
+        next_tensordict.set(self.count_key, count)
+        if self.state_entries == "full":
+            next_tensordict.set(self.node_key, node)
+            next_tensordict.set(self.potential_key, phi)
 
     def _build_step_table(self, n, succ, req, valid, pot):
         if type(pot) not in self._TABLE_POTENTIALS or succ.device.type != "cpu":
@@ -589,6 +666,9 @@ class SubgoalShaping(Transform):
             "row_offset": None if rows == 1 else torch.arange(n).reshape(n, 1) * ((k + 1) * num_nodes * masks),
             "all_valid": bool(valid.all()), "entries": (k + 1) * num_nodes * masks, "num_subgoals": k,
         }
+        if self.state_entries == "count":  # Phi of each count 0..K (the node is the count), [K + 1, 1]
+            counts = torch.arange(k + 1).reshape(k + 1, 1)
+            table["phi_of_count"] = pot(counts, counts, None, None).reshape(k + 1, 1).to(torch.float32)
         table["kernel"] = self._kernel_inputs(table, rows, valid, n)
         return table
 
@@ -621,9 +701,10 @@ class SubgoalShaping(Transform):
                 "phi": table["phi"].numpy(), "row_entries": 0 if rows == 1 else table["entries"],
                 "indices": a.indices, "cols": {}, "dtype": centres.dtype}
 
-    def _kernel_step(self, table, obs, node, count, phi, terminated, reward):
+    def _kernel_step(self, table, obs, node, count, phi, terminated, reward, by_count=False):
         """``(new_node, new_count, Phi', shaped reward)`` by :func:`table_step_kernel`, or None
-        where its inputs are not of the dtypes it reproduces exactly."""
+        where its inputs are not of the dtypes it reproduces exactly (``by_count``: ``phi`` is
+        ``Phi`` of each count, ``state_entries="count"``)."""
         kern = table["kernel"]
         n = obs.shape[0]
         if reward.dtype != torch.float32 or reward.shape != node.shape or obs.device.type != "cpu":
@@ -650,7 +731,7 @@ class SubgoalShaping(Transform):
                                node.numpy(), count.numpy(), phi.numpy(), terminated.numpy(), reward.numpy(),
                                kern["new_node"], kern["new_count"], kern["phi"], kern["row_entries"],
                                table["nodes"], table["masks"], table["num_subgoals"], self.gamma,
-                               self.terminal_potential == "zero", new_node, new_count, phi_next, shaped)
+                               self.terminal_potential == "zero", by_count, new_node, new_count, phi_next, shaped)
         if not ok:
             return None  # a state outside the tables: the general rule (and its errors)
         new_node, new_count = torch.from_numpy(new_node), torch.from_numpy(new_count)
@@ -664,16 +745,22 @@ class SubgoalShaping(Transform):
         if table is None or len(batch) != 1:
             return self._step_general(tensordict, next_tensordict)
         # The same rule as _step_general, by the tables: the hit mask, one index, three lookups, the term.
-        node, count, phi = (tensordict.get(key, None) for key in (self.node_key, self.count_key, self.potential_key))
+        count = tensordict.get(self.count_key, None)
+        by_count = self.state_entries == "count"
+        if by_count:  # the node is the count; Phi is read at the count from Phi of each count, [K + 1, 1]
+            node, phi = count, table["phi_of_count"]
+        else:
+            node, phi = tensordict.get(self.node_key, None), tensordict.get(self.potential_key, None)
         terminated, reward, obs = (next_tensordict.get(key, None)
                                    for key in (self.terminated_key, self.reward_key, self.in_key))
         shape = (n, 1)
         if (node is None or count is None or phi is None or terminated is None or reward is None or obs is None
-                or node.shape != shape or count.shape != shape or phi.shape != shape or terminated.shape != shape
-                or node.dtype != torch.long or count.dtype != torch.long or phi.dtype != torch.float32
-                or terminated.dtype != torch.bool or node.device.type != "cpu"):
+                or node.shape != shape or count.shape != shape or (phi.shape != shape and not by_count)
+                or terminated.shape != shape or node.dtype != torch.long or count.dtype != torch.long
+                or phi.dtype != torch.float32 or terminated.dtype != torch.bool or node.device.type != "cpu"):
             return self._step_general(tensordict, next_tensordict)
-        out = None if table["kernel"] is None else self._kernel_step(table, obs, node, count, phi, terminated, reward)
+        out = None if table["kernel"] is None else self._kernel_step(table, obs, node, count, phi, terminated, reward,
+                                                                      by_count)
         if out is not None:
             new_node, new_count, phi_next, shaped = out
         elif table["kernel"] is not None:
@@ -684,6 +771,8 @@ class SubgoalShaping(Transform):
                 hits = hits & self.valid
             if bool(((count < 0) | (count > table["num_subgoals"]) | (node < 0) | (node >= table["nodes"])).any()):
                 return self._step_general(tensordict, next_tensordict)  # a state outside the tables
+            if by_count:
+                phi = phi.reshape(-1)[count]
             index = torch.add(node, count, alpha=table["nodes"])  # (count, node, mask) row-major
             index = torch.add((hits * table["bits"]).sum(-1, keepdim=True), index, alpha=table["masks"])
             if table["row_offset"] is not None:
@@ -696,17 +785,19 @@ class SubgoalShaping(Transform):
             shaped = reward + shaping.to(reward.dtype)
         next_tensordict.set(self.env_reward_key, reward)
         next_tensordict.set(self.reward_key, shaped)
-        next_tensordict.set(self.count_key, new_count)
-        next_tensordict.set(self.node_key, new_node)
-        next_tensordict.set(self.potential_key, phi_next)
+        self._set_state(next_tensordict, new_node, new_count, phi_next)
         return next_tensordict
 
     def _step_general(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         batch = next_tensordict.batch_size
         shape = self._state_shape(batch)
-        node = tensordict.get(self.node_key)
-        count = tensordict.get(self.count_key)
-        phi = tensordict.get(self.potential_key)
+        self._check_state_entries()
+        node, count, phi = self._carried_state(tensordict)
+        if node is None or count is None or phi is None:
+            missing = [k for k, v in ((self.count_key, count), (self.node_key, node), (self.potential_key, phi))
+                       if v is None]
+            raise KeyError(f"SubgoalShaping's state {missing} is missing from the step's tensordict: reset the env "
+                           "through the TransformedEnv that holds the transform")
         terminated = next_tensordict.get(self.terminated_key)
         done = next_tensordict.get(self.done_key, default=terminated)
         reward = next_tensordict.get(self.reward_key)
@@ -718,9 +809,7 @@ class SubgoalShaping(Transform):
         shaping = shaping.reshape(reward.shape)
         next_tensordict.set(self.env_reward_key, reward)
         next_tensordict.set(self.reward_key, reward + shaping.to(reward.dtype))
-        next_tensordict.set(self.count_key, new_count)
-        next_tensordict.set(self.node_key, new_node)
-        next_tensordict.set(self.potential_key, phi_next)
+        self._set_state(next_tensordict, new_node, new_count, phi_next)
         return next_tensordict
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -733,16 +822,12 @@ class SubgoalShaping(Transform):
     def _state_specs(self, batch: torch.Size, device) -> Composite:
         shape = self._state_shape(batch)
         k = self.num_subgoals
-        return Composite(
-            {
-                self.count_key: Bounded(0, k, shape=shape, dtype=torch.int64, device=device),
-                # K for a path, 2**K - 1 (every subgoal achieved) for a partial order's bitmask.
-                self.node_key: Bounded(0, self.max_node, shape=shape, dtype=torch.int64, device=device),
-                self.potential_key: Unbounded(shape=shape, dtype=torch.float32, device=device),
-            },
-            shape=batch,
-            device=device,
-        )
+        specs = {self.count_key: Bounded(0, k, shape=shape, dtype=torch.int64, device=device)}
+        if self.state_entries == "full":
+            # K for a path, 2**K - 1 (every subgoal achieved) for a partial order's bitmask.
+            specs[self.node_key] = Bounded(0, self.max_node, shape=shape, dtype=torch.int64, device=device)
+            specs[self.potential_key] = Unbounded(shape=shape, dtype=torch.float32, device=device)
+        return Composite(specs, shape=batch, device=device)
 
     def _check_observation(self, observation_spec: Composite) -> None:
         """Subgoals must match the observation's dims and lie inside its space."""

@@ -50,8 +50,10 @@ class GymExperiment:
         in_key = "observation" if self.subgoals is None else self.subgoals.tensordict_key
         potential = make_potential(sh["potential"], sh["eta"], num_subgoals=row.num_subgoals, groups=1,
                                    lr=sh["learned_lr"], init=sh["learned_init"], variant=sh["variant"])
+        # "auto": the counter potential on ordered series keeps only subgoal_count (the trainer reads
+        # nothing else), two entries fewer per step for the env, the collector and the replay buffer
         return SubgoalShaping(row, achiever=achiever, potential=potential, gamma=self.spec.gamma,
-                              terminal_potential=sh["terminal_potential"], in_key=in_key)
+                              terminal_potential=sh["terminal_potential"], in_key=in_key, state_entries="auto")
 
 
 def build_gym_experiment(cfg: DictConfig) -> GymExperiment:
