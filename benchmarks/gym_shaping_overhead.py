@@ -1,7 +1,7 @@
 """What SubgoalShaping adds to the step time of a TorchRL Collector over 16 Gymnasium env copies.
 
     python benchmarks/gym_shaping_overhead.py [--num-envs 16] [--frames 32000] [--repeats 5] [--tasks ...]
-                                              [--carry] [--transform-alone] [--layout vector|serial]
+                                              [--carry] [--transform-alone] [--calls] [--layout vector|serial]
 
 For MountainCar-v0 and MiniGrid-DoorKey-5x5-v0 (flattened 7x7x3 view), a uniformly random policy,
 ``frames-per-batch`` frames per collector batch, on one of two layouts of the 16 copies:
@@ -143,6 +143,32 @@ def collector_times(task: str, n: int, frames: int, fpb: int, repeats: int, vari
     return out
 
 
+def python_calls_per_step(task: str, n: int, variants, layout: str = "vector", batches: int = 5,
+                          fpb: int = 1600) -> dict[str, float]:
+    """Python function calls per batched env step of a Collector of each variant (``cProfile``'s count
+    over ``batches`` batches of ``fpb`` frames after two warm-up batches): a count, so the same on a
+    busy machine as on an idle one, what each carried entry costs in TorchRL's per-entry work."""
+    import cProfile
+    import pstats
+
+    from torchrl.collectors import Collector
+
+    out = {}
+    for v in variants:
+        collector = Collector(make(task, n, v, layout), None, frames_per_batch=fpb, total_frames=-1)
+        batches_of = iter(collector)
+        next(batches_of)
+        next(batches_of)
+        profile = cProfile.Profile()
+        profile.enable()
+        for _ in range(batches):
+            next(batches_of)
+        profile.disable()
+        out[v] = pstats.Stats(profile).total_calls / (batches * fpb // n)
+        collector.shutdown()
+    return out
+
+
 def transform_alone_us(task: str, n: int, calls: int = 2000) -> float:
     """``SubgoalShaping._step`` alone on one batched step of ``n`` envs (the input's clone subtracted; CPU time)."""
     env = make(task, n, "job")
@@ -172,6 +198,8 @@ def main() -> None:
                    help="also a variant that carries the transform's entries without computing them")
     p.add_argument("--layout", choices=("vector", "serial"), default="vector",
                    help="the 16 copies in one gymnasium vector env (a job's env) or a SerialEnv of GymWrapper copies")
+    p.add_argument("--calls", action="store_true",
+                   help="count the Python calls per batched step of each variant (cProfile) instead of timing")
     p.add_argument("--transform-alone", action="store_true",
                    help="time SubgoalShaping._step alone on one batched step instead of the collector")
     a = p.parse_args()
@@ -181,6 +209,13 @@ def main() -> None:
             us = [transform_alone_us(task, a.num_envs) for _ in range(a.repeats)]
             print(f"{task}: SubgoalShaping._step alone (CPU time), {a.num_envs} envs, load {os.getloadavg()[0]:.2f}: median "
                   f"{statistics.median(us):.1f} us per batched step (repeats {', '.join(f'{u:.1f}' for u in us)})")
+        return
+    if a.calls:
+        for task in a.tasks:
+            calls = python_calls_per_step(task, a.num_envs, VARIANTS + (("carry",) if a.carry else ()), a.layout)
+            print(f"{task}: Python calls per batched step of {a.num_envs} copies ({a.layout}): "
+                  + ", ".join(f"{v} {c:.0f}" + ("" if v == "plain" else f" ({c - calls['plain']:+.0f})")
+                              for v, c in calls.items()))
         return
     for task in a.tasks:
         variants = VARIANTS + (("carry",) if a.carry else ())

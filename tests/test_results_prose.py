@@ -678,5 +678,7 @@ def test_pickplace_folded_epochs_in_the_authors_env_steps():
         s = _summary(PICKPLACE, job)
         assert s["train_env_steps_per_run"] == 40000 * s["epochs"]
         ttt = s["per_run"][0]["time_to_threshold"]
-        ours[PICKPLACE_LABELS[s["method"]]] = " / ".join(f"{ttt[t] * 40000 / 15000:.1f}" for t in ("0.2", "0.4"))
-    _assert_in(f"HSRS {ours['HSRS']} and DDPG {ours['DDPG']} of theirs", PICKPLACE)
+        ours[f"{PICKPLACE_LABELS[s['method']]} s{s['seed']}"] = " / ".join(
+            "never" if ttt[t] is None else f"{ttt[t] * 40000 / 15000:.1f}" for t in ("0.2", "0.4"))
+    for job, epochs in ours.items():
+        _assert_in(f"{job} {epochs} of the authors' epochs", PICKPLACE)

@@ -14,8 +14,8 @@ from srs_torchrl.shaping.potentials import CounterPotential, NaivePotential, Nai
 from srs_torchrl.shaping.series import SubgoalSeries
 from srs_torchrl.jit import njit, numba_available
 
-__all__ = ["SubgoalShaping", "STATE_ENTRIES", "TERMINAL_POTENTIALS", "advance_subgoals", "advance_one", "initial_subgoal_state",
-           "may_count_one", "lookup_step_one", "shaping_term", "shaping_term_one", "subgoal_step"]
+__all__ = ["SubgoalShaping", "STATE_ENTRIES", "TERMINAL_POTENTIALS", "advance_subgoals", "advance_one",
+           "initial_subgoal_state", "may_count_one", "lookup_step_one", "shaping_term", "shaping_term_one", "subgoal_step"]
 
 #: ``zero``: Phi(terminal) = 0 (Grzes 2017; policy invariant in episodic tasks).
 #: ``authors``: never zeroed, as in the paper authors' code.
@@ -354,9 +354,10 @@ class SubgoalShaping(Transform):
             three; ``"count"`` only ``count_key``, for the counter potential on ordered series
             (the node is then the count and ``Phi`` is ``eta`` times it; anything else is refused,
             naming why): the same rewards and counts with two entries fewer for the env, the
-            collector and a replay buffer to carry (each costs TorchRL ~95 Python calls per batched
-            step, ~3% of a cheap env's; ``docs/benchmarks.md``); ``"auto"``: ``"count"`` where it
-            holds, else ``"full"`` (what a Gymnasium job uses). :attr:`state_entries` says which.
+            collector and a replay buffer to carry (about 100 Python calls each per batched step
+            of a TorchRL collector: ``benchmarks/gym_shaping_overhead.py --calls``); ``"auto"``:
+            ``"count"`` where it holds, else ``"full"`` (what a Gymnasium job uses).
+            :attr:`state_entries` says which.
 
     A learned potential (a table over nodes ``0..K``) takes ordered or branching series; a
     partial order (``2**K`` abstract states) is refused.
