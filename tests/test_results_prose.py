@@ -219,7 +219,7 @@ def test_fourrooms_paper_one_paper_sd_rule_and_ranges():
     _assert_in(f"the asymptotic length is {span([float(r['mean']) for r in _csv(folder, 'asymptotic.csv')])} steps")
 
 
-# -- 3. RSRS runs the 10 shipped random series ---------------------------------------------------
+# -- 3. RSRS runs the 10 shipped random series (pick-and-place: one fresh series per run) -----------
 def _rsrs_jobs():
     for folder in sorted(p.name for p in RESULTS.iterdir() if (p / "jobs").is_dir()):
         for job in _jobs(folder):
@@ -238,6 +238,10 @@ def test_rsrs_jobs_run_the_10_shipped_series(folder, job):
     per_series = defaultdict(int)
     for r in s["per_run"]:
         per_series[r["series"]] += 1
+    if s["env"] == "pickplace":  # conf/shaping/rsrs.yaml: pick-and-place draws one fresh series per run
+        assert len(per_series) == runs and set(per_series.values()) == {1}, (folder, job, dict(per_series))
+        _assert_in("a random series of two box subgoals drawn once per run", folder)
+        return
     assert len(per_series) == 10 and set(per_series.values()) == {runs}, (folder, job, dict(per_series))
     if "random series" in _readme(folder):
         _assert_in(f"the 10 shipped random series x {runs} runs", folder)

@@ -1,7 +1,7 @@
 # @package _global_
 # The paper's pick-and-place comparison (DDPG + HER, HSRS, RSRS, NRS, each with HER) at the
 # folded multi-worker configuration of experiment=fetchpush_folded: 16 env workers of one episode
-# per cycle, batches of 2048, one run per job, 25 epochs (2 h 07-08 min per job here, one per core). More
+# per cycle, batches of 2048, one run per job, 25 epochs (2 h 04-08 min per job here, one per core). More
 # runs per method are more jobs with other seeds; the report pools them:
 #   python -m srs_torchrl.train experiment=pickplace_folded seed=0
 #   python -m srs_torchrl.train experiment=pickplace_folded seed=1 hydra.sweep.dir=<the same folder>/seed1
