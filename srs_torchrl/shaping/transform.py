@@ -623,8 +623,13 @@ class SubgoalShaping(Transform):
             return tensordict.get(self.node_key, None), count, tensordict.get(self.potential_key, None)
         if count is None:
             return None, None, None
-        # Phi(h) as the full state stores it: the potential of (count, node = count), in float32
-        return count, count, self.potential(count, count, None, None).reshape(count.shape).to(torch.float32)
+        return count, count, self._phi_of_count(count, self.potential)
+
+    @staticmethod
+    def _phi_of_count(count: torch.Tensor, potential: Potential) -> torch.Tensor:
+        """``Phi`` of histories of ``count`` subgoals on an ordered series (node = count), float32, as the
+        full state stores it (``state_entries="count"``: the general path and the step table's column)."""
+        return potential(count, count, None, None).reshape(count.shape).to(torch.float32)
 
     def _set_state(self, next_tensordict: TensorDictBase, node, count, phi) -> None:
         next_tensordict.set(self.count_key, count)
@@ -668,8 +673,7 @@ class SubgoalShaping(Transform):
             "all_valid": bool(valid.all()), "entries": (k + 1) * num_nodes * masks, "num_subgoals": k,
         }
         if self.state_entries == "count":  # Phi of each count 0..K (the node is the count), [K + 1, 1]
-            counts = torch.arange(k + 1).reshape(k + 1, 1)
-            table["phi_of_count"] = pot(counts, counts, None, None).reshape(k + 1, 1).to(torch.float32)
+            table["phi_of_count"] = self._phi_of_count(torch.arange(k + 1).reshape(k + 1, 1), pot)
         table["kernel"] = self._kernel_inputs(table, rows, valid, n)
         return table
 
