@@ -194,6 +194,10 @@ class DDPGConfig:
     # her: the normaliser's goals: relabelled (Baselines' store_episode: a hindsight sample of the
     # episodes just stored) | stored (the episodes' own desired goals)
     norm_goals: str = "relabelled"
+    # how a cycle's exploring rollouts are collected: sync (Baselines: with the policy the previous
+    # cycle's gradient steps left) | async (one cycle of gradient steps behind, in a child process,
+    # beside the learner's gradient steps) | lagged (async's data, in this process: a check)
+    rollouts: str = "sync"
 
 
 @dataclass

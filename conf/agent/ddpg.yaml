@@ -28,3 +28,5 @@ batches: 40             # 'n_batches': gradient steps per cycle
 test_rollouts: 10       # 'n_test_rollouts': greedy test episodes of every env worker per epoch
 her_sampler: index      # her: index (draws episode/time indices, gathers only what a batch needs) | torchrl (HERReplayBuffer per run)
 norm_goals: relabelled  # her: the normaliser sees relabelled goals, as Baselines' store_episode | stored
+rollouts: sync          # sync (Baselines) | async: the next cycle's rollouts in a child process beside this cycle's
+                        # gradient steps, one cycle of gradient steps behind | lagged: async's data in this process

@@ -26,10 +26,16 @@ Multi-goal envs draw a new goal every episode from their own generators; so that
 draws the same goals, the env is reseeded (``EnvBase.set_seed``) before every rollout batch with a
 seed that depends only on the job's seed and the batch's index.
 
+With ``agent.rollouts=async`` (or ``lagged``, the same data in one process) a cycle's rollouts
+are those requested one cycle earlier, before that cycle's gradient steps (``rollout_actor``):
+they run in a child process beside the gradient steps, their exploration noise from the actor's
+own random stream.
+
 Checkpoints are taken between cycles (every env has just ended an episode, so no env state is
 in flight): networks, targets, optimisers, normaliser, the replay buffer (incrementally: the
 transitions added since the last checkpoint, see ``buffer_checkpoint``), the learned
-potential, the torch RNG and the logs. Fetch episodes start from the same state
+potential, the torch RNG and the logs (``async``: also the request in flight and the actor's
+random state; a resumed job sends the request again). Fetch episodes start from the same state
 whatever came before (the single-goal reset), so a resumed job is bit-identical on CPU.
 """
 from __future__ import annotations
@@ -53,6 +59,8 @@ from srs_torchrl.training.epoch_log import EpochLog, episode_stats
 from srs_torchrl.training.hindsight import HindsightCheckpoint, HindsightReplay
 from srs_torchrl.training.job_loop import LoopSteps, potential_state, restore_potential, run_loop
 from srs_torchrl.training.replay import sample_batch, store_rollouts
+from srs_torchrl.training.rollout_actor import ROLLOUT_MODES, InlineRollouts, ProcessRollouts, RolloutActor, \
+    RolloutRequest, actor_rng_state, load_potential, potential_snapshot, rollout_seed
 
 __all__ = ["EpochStats", "OffPolicyExperiment", "OffPolicyTrainer"]
 
@@ -80,6 +88,9 @@ class OffPolicyExperiment:
     reseed: int | None = None  # multi-goal envs: the base seed of the per-batch env reseeding (None: never)
     spec: object | None = None  # the DDPGSpec it was built from (domains.fetch.spec)
     norm_goals: str = "stored"  # HER: the normaliser's goals, relabelled (Baselines) | stored (replay.store_rollouts)
+    rollouts: str = "sync"  # sync (Baselines) | lagged | async: see training/rollout_actor.py
+    actor_seed: int = 0  # lagged/async: the seed of the actor's own torch random stream (the job's seed)
+    config: dict | None = None  # async: the job's resolved config, from which the rollout process builds its env
 
 
 @dataclass
@@ -123,6 +134,8 @@ class OffPolicyTrainer(LoopSteps):
         shaping = experiment.shaping
         self.recompute = shaping is not None and not shaping.potential.stationary
         self._epoch = 0  # the epoch whose test episodes run (their env seeds)
+        if experiment.rollouts not in ROLLOUT_MODES:
+            raise ValueError(f"agent.rollouts={experiment.rollouts!r}: expected one of {ROLLOUT_MODES}")
 
     # -- pieces ----------------------------------------------------------------------------
     def sample(self) -> TensorDictBase:
@@ -134,11 +147,7 @@ class OffPolicyTrainer(LoopSteps):
         their own stream): the goals drawn then depend only on the job's seed and the batch's
         index, so a resumed job draws the same."""
         if self.x.reseed is not None:
-            import numpy as np
-
-            seq = np.random.SeedSequence([int(self.x.reseed), int(test), int(counter)])
-            seed = int(seq.generate_state(1)[0] % 2**31)
-            self.x.env.set_seed(seed)
+            self.x.env.set_seed(rollout_seed(self.x.reseed, counter, test))
 
     def _learn(self) -> dict[str, float]:
         x = self.x
@@ -205,6 +214,9 @@ class OffPolicyTrainer(LoopSteps):
             "critic_optimizer": x.critic_optimizer.state_dict(),
             "buffer": self._buffer_checkpoint.save(),
             "learned_potential": potential_state(pot),
+            # lagged/async: the next cycle's rollouts, requested and in flight (sent again on resume)
+            "rollout_request": None if self._request is None else dict(vars(self._request)),
+            "actor_rng": None if self._actor_rng is None else self._actor_rng.clone(),
         }
 
     def _restore(self, state: dict) -> tuple[int, int, dict | None, list]:
@@ -220,6 +232,9 @@ class OffPolicyTrainer(LoopSteps):
         saved = dict(state["stats"])
         self._wall_before = saved.pop("wall_s")
         self.stats = EpochStats(**saved)
+        request = state.get("rollout_request")
+        self._request = None if request is None else RolloutRequest(**request)
+        self._actor_rng = state.get("actor_rng")
         torch.set_rng_state(state["torch_rng"])  # last: building the collector may have drawn from it
         epoch, cycles_done = state["position"]
         return epoch, cycles_done, state["sums"], list(state["losses"])
@@ -246,10 +261,25 @@ class OffPolicyTrainer(LoopSteps):
         ckpt = self._checkpointer
         self._buffer_checkpoint = None if ckpt is None else checkpoint_cls(ckpt.dir, x.buffer)
         self._pos, self._sums, self._losses = (1, 0), None, []
+        self._request, self._actor_rng = None, None  # lagged/async: the request in flight, the actor's stream
         if resume is not None:
             epoch, cycle, self._sums, self._losses = self._restore(resume)
             self._pos = (epoch, cycle)
         self._batches = iter(self._collector)
+        self._rollouts = None  # lagged/async: the executor of the rollout requests
+        if x.rollouts != "sync":
+            pot = self._learned_potential()
+            inline = RolloutActor(x.env, x.explore, self._batches, pot, x.reseed, restore=True)
+            self._inline = inline
+            if x.rollouts == "async":
+                if x.config is None:
+                    raise ValueError("agent.rollouts=async needs the job's config (OffPolicyExperiment.config)")
+                self._rollouts = ProcessRollouts(x.config, threads=torch.get_num_threads())
+            else:
+                self._rollouts = InlineRollouts(inline)
+            self._actor_rng = actor_rng_state(x.actor_seed) if self._actor_rng is None else self._actor_rng
+            if self._request is not None:  # resumed with the next cycle's rollouts in flight: send them again
+                self._rollouts.submit(self._request)
         self._t_epoch, self._steps_epoch = time.perf_counter(), self.stats.env_steps
 
     def progress_bar(self) -> dict:
@@ -266,20 +296,52 @@ class OffPolicyTrainer(LoopSteps):
             self._t_epoch, self._steps_epoch = time.perf_counter(), self.stats.env_steps
             return epoch == self.epochs
         t = time.perf_counter()
-        for i in range(self.rollouts):
-            self._reseed(((epoch - 1) * self.cycles + cycle) * self.rollouts + i)
-            data = next(self._batches)
-            stats = episode_stats(data, self.x.runs, self.x.workers)
-            self._sums = stats if self._sums is None else {k: self._sums[k] + v for k, v in stats.items()}
-            store_rollouts(self.x, data, self.recompute)
-            self.stats.env_steps += self._frames
-            self.stats.train_env_steps += self._frames
+        index = (epoch - 1) * self.cycles + cycle  # the cycle's index in the job
+        if self._rollouts is None:
+            for i in range(self.rollouts):
+                self._reseed(index * self.rollouts + i)
+                self._store(next(self._batches))
+        else:
+            self._lagged_rollouts(index)
         t1 = time.perf_counter()
         self._losses.append(self._learn())
         self.stats.rollout_s += t1 - t
         self.stats.learn_s += time.perf_counter() - t1
         self._pos = (epoch, cycle + 1)
         return False
+
+    def _store(self, data: TensorDictBase) -> None:
+        stats = episode_stats(data, self.x.runs, self.x.workers)
+        self._sums = stats if self._sums is None else {k: self._sums[k] + v for k, v in stats.items()}
+        store_rollouts(self.x, data, self.recompute)
+        self.stats.env_steps += self._frames
+        self.stats.train_env_steps += self._frames
+
+    def _counters(self, index: int) -> list:
+        return [index * self.rollouts + i if self.x.reseed is not None else None for i in range(self.rollouts)]
+
+    def _lagged_rollouts(self, index: int) -> None:
+        """Cycle ``index``'s rollouts (``lagged``/``async``): those requested one cycle ago, before the
+        previous gradient steps (the job's first cycle: collected now); then the next cycle's are
+        requested with the policy as it is now, and run while this cycle's gradient steps do."""
+        x = self.x
+        if self._request is None:  # the job's first cycle
+            result = self._inline.run(self._make_request(index))
+        else:
+            result = self._rollouts.result()
+        for data in result.batches:
+            self._store(data)
+        load_potential(self._learned_potential(), result.potential)  # its learning during these rollouts
+        self._actor_rng = result.rng
+        self._request = None
+        if index + 1 < self.epochs * self.cycles:
+            self._request = self._make_request(index + 1)  # after the store: the normaliser includes this cycle
+            self._rollouts.submit(self._request)
+
+    def _make_request(self, index: int) -> RolloutRequest:
+        explore = {k: v.detach().clone() for k, v in self.x.explore.state_dict().items()}
+        return RolloutRequest(explore, potential_snapshot(self._learned_potential()), self._counters(index),
+                              self._actor_rng.clone())
 
     def may_checkpoint(self) -> bool:
         """Between cycles (not after an epoch's end), and not after the job's last cycle."""
@@ -298,6 +360,8 @@ class OffPolicyTrainer(LoopSteps):
         return f"in epoch {epoch} after cycle {cycle}"
 
     def loop_close(self) -> None:
+        if self._rollouts is not None:
+            self._rollouts.close()
         self._collector.shutdown(close_env=False)  # the caller owns the env
 
     def _end_epoch(self, epoch: int, sums: dict, losses: list, t_epoch: float, steps_epoch: int) -> None:

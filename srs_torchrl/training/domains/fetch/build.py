@@ -15,7 +15,7 @@ from __future__ import annotations
 import logging
 
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 from torchrl.objectives import SoftUpdate, ValueEstimators
 
@@ -138,7 +138,9 @@ def build_fetch_experiment(cfg: DictConfig) -> OffPolicyExperiment:
     return OffPolicyExperiment(env, learnings, w, spec.max_steps, explore, normalizer, loss, actor_opt, critic_opt,
                                updater, buffer, labels, None if box is None else box.series, shaping,
                                None if box is None else describe_box_subgoals(box, seeds), obs_keys=obs_keys,
-                               reseed=cfg.seed if spec.multi_goal else None, spec=spec, norm_goals=spec.norm_goals)
+                               reseed=cfg.seed if spec.multi_goal else None, spec=spec, norm_goals=spec.norm_goals,
+                               rollouts=spec.rollouts, actor_seed=int(cfg.seed),
+                               config=OmegaConf.to_container(cfg, resolve=True) if spec.rollouts == "async" else None)
 
 
 def describe_box_subgoals(box: BoxSubgoals, task_seeds: list[int]) -> dict:

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from omegaconf import DictConfig
 
 from srs_torchrl.training.domains.checks import ShapingSpec, shaping_spec
+from srs_torchrl.training.rollout_actor import ROLLOUT_MODES
 
 __all__ = ["DDPGSpec", "ddpg_spec", "FETCH_OBS_DIMS"]
 
@@ -63,6 +64,7 @@ class DDPGSpec:
     shaping: ShapingSpec | None  # None: the base learner
     her_sampler: str = "index"  # index (training/her_sampler.py) | torchrl (HERReplayBuffer per run)
     norm_goals: str = "relabelled"  # HER: the normaliser's goals, relabelled (Baselines) | stored
+    rollouts: str = "sync"  # sync (Baselines) | lagged | async (training/rollout_actor.py)
 
 
 def ddpg_spec(cfg: DictConfig) -> DDPGSpec:
@@ -81,7 +83,8 @@ def ddpg_spec(cfg: DictConfig) -> DDPGSpec:
     if ag.her != "none" and ec.goal != "multi":
         raise ValueError(f"agent.her={ag.her!r} relabels goals: it needs env.goal=multi (the single-goal task "
                          f"does not observe its goal); use agent.her=none with env.goal=single")
-    for key, allowed in (("her_sampler", ("index", "torchrl")), ("norm_goals", ("relabelled", "stored"))):
+    for key, allowed in (("her_sampler", ("index", "torchrl")), ("norm_goals", ("relabelled", "stored")),
+                         ("rollouts", ROLLOUT_MODES)):
         if ag[key] not in allowed:
             raise ValueError(f"agent.{key}={ag[key]!r}: expected one of {allowed}")
     for key in ("actor_lr", "critic_lr"):
@@ -103,5 +106,5 @@ def ddpg_spec(cfg: DictConfig) -> DDPGSpec:
         epochs=int(cfg.epochs) if cfg.epochs is not None else 0, cycles=int(ag.cycles),
         rollouts_per_cycle=int(ag.rollouts_per_cycle), batches=int(ag.batches), test_rollouts=int(ag.test_rollouts),
         device=str(cfg.device), shaping=shaping_spec(cfg, achiever="box"), her_sampler=str(ag.her_sampler),
-        norm_goals=str(ag.norm_goals),
+        norm_goals=str(ag.norm_goals), rollouts=str(ag.rollouts),
     )
