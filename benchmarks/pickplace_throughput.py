@@ -18,7 +18,15 @@ Measures, in one process, ``--repeats`` rounds of (so that a change of load hits
 
 and then one epoch of ``--cycles`` cycles of ``OffPolicyTrainer`` (the job's loop) with its time
 split into rollouts, gradient steps and test episodes: ``epoch_over_learn`` is the epoch's wall
-time over its gradient steps' time.
+time over its gradient steps' time. ``--epoch-rollouts sync async`` measures one epoch of each
+``agent.rollouts`` mode, one after the other (``--repeats 0`` skips the env rounds); an ``async``
+epoch's rollouts run in a child process beside the gradient steps (``actor_s``: their collection
+there; ``rollout_s``: the learner's wait for them and their storing; ``actor_start_s``: the wait
+for the child to be built, once per job, left out of the ratios), and ``epoch_over_sync_learn``
+is its wall time over the ``sync`` epoch's gradient steps, which ran with nothing beside them.
+
+    python benchmarks/pickplace_throughput.py --env pickplace --shaping hsrs --workers 16 --cycles 50 \
+        --repeats 0 --epoch-rollouts sync async agent.batch_size=2048
 """
 from __future__ import annotations
 
@@ -94,10 +102,12 @@ def trainer_epoch(cfg) -> dict:
     s = tr.stats
     return {"env_steps_per_s": round(s.env_steps / s.wall_s, 1), "env_steps": s.env_steps,
             "gradient_steps": s.gradient_steps, "wall_s": round(s.wall_s, 2), "rollout_s": round(s.rollout_s, 2),
-            "learn_s": round(s.learn_s, 2), "test_s": round(s.test_s, 2),
+            "learn_s": round(s.learn_s, 2), "test_s": round(s.test_s, 2), "actor_s": round(s.actor_s, 2),
+            "actor_start_s": round(s.actor_start_s, 2),
             "ms_per_gradient_step": round(1000 * s.learn_s / max(s.gradient_steps, 1), 2),
             "rollout_steps_per_s": round(s.train_env_steps / max(s.rollout_s, 1e-9), 1),
-            "epoch_over_learn": round(s.wall_s / max(s.learn_s, 1e-9), 3)}
+            # the epoch without the rollout process's start (once per job: not part of an epoch)
+            "epoch_over_learn": round((s.wall_s - s.actor_start_s) / max(s.learn_s, 1e-9), 3)}
 
 
 def main():
@@ -110,6 +120,8 @@ def main():
     p.add_argument("--cycles", type=int, default=5)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--no-epoch", action="store_true", help="skip the trainer epoch")
+    p.add_argument("--epoch-rollouts", nargs="+", default=["sync"], choices=["sync", "lagged", "async"],
+                   help="agent.rollouts of the measured epochs, one epoch each")
     p.add_argument("overrides", nargs="*", help="Hydra overrides of the measured job")
     args = p.parse_intermixed_args()
     torch.set_num_threads(args.threads)
@@ -124,11 +136,22 @@ def main():
         rounds["raw"].append(raw_gymnasium(gym_id, args.workers, args.seconds))
         for name, cfg in cfgs.items():
             rounds[name].append(rollout_sps(cfg, args.seconds))
-    out["env_steps_per_s"] = {k: [round(v, 1) for v in vs] for k, vs in rounds.items()}
-    med = {k: statistics.median(vs) for k, vs in rounds.items()}
-    out["median_ratio_to_raw"] = {k: round(med[k] / med["raw"], 3) for k in ("serial_env", "batch_env")}
+    if args.repeats > 0:
+        out["env_steps_per_s"] = {k: [round(v, 1) for v in vs] for k, vs in rounds.items()}
+        med = {k: statistics.median(vs) for k, vs in rounds.items()}
+        out["median_ratio_to_raw"] = {k: round(med[k] / med["raw"], 3) for k in ("serial_env", "batch_env")}
     if not args.no_epoch:
-        out["trainer_epoch"] = trainer_epoch(cfgs["batch_env"])
+        epochs = {}
+        for mode in args.epoch_rollouts:
+            cfg = compose_cfg(args.env, args.shaping, args.workers, args.cycles,
+                              [*args.overrides, "env.serial_env=false", f"agent.rollouts={mode}"])
+            epochs[mode] = trainer_epoch(cfg)
+            print(f"{mode}: {json.dumps(epochs[mode])}", flush=True)
+        if "sync" in epochs:
+            for mode, e in epochs.items():
+                e["epoch_over_sync_learn"] = round((e["wall_s"] - e["actor_start_s"]) / max(epochs["sync"]["learn_s"],
+                                                                                            1e-9), 3)
+        out["trainer_epoch"] = epochs["sync"] if list(epochs) == ["sync"] else epochs
     print(json.dumps(out, indent=1))
 
 

@@ -104,6 +104,8 @@ class EpochStats:
     rollout_s: float = 0.0
     learn_s: float = 0.0
     test_s: float = 0.0
+    actor_s: float = 0.0  # lagged/async: the collection of the rollouts where it ran (async: the child, beside learn_s)
+    actor_start_s: float = 0.0  # async: the learner's wait for the rollout process to be built (once per job or resume)
 
 
 class OffPolicyTrainer(LoopSteps):
@@ -324,15 +326,17 @@ class OffPolicyTrainer(LoopSteps):
         """Cycle ``index``'s rollouts (``lagged``/``async``): those requested one cycle ago, before the
         previous gradient steps (the job's first cycle: collected now); then the next cycle's are
         requested with the policy as it is now, and run while this cycle's gradient steps do."""
-        x = self.x
         if self._request is None:  # the job's first cycle
             result = self._inline.run(self._make_request(index))
         else:
             result = self._rollouts.result()
+            self.stats.actor_start_s += self._rollouts.startup_s  # (counted once: it is 0 after the first)
+            self._rollouts.startup_s = 0.0
+        load_potential(self._learned_potential(), result.potential)  # as it learned during these rollouts
         for data in result.batches:
             self._store(data)
-        load_potential(self._learned_potential(), result.potential)  # its learning during these rollouts
         self._actor_rng = result.rng
+        self.stats.actor_s += result.seconds
         self._request = None
         if index + 1 < self.epochs * self.cycles:
             self._request = self._make_request(index + 1)  # after the store: the normaliser includes this cycle

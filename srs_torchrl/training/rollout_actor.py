@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import multiprocessing
 import signal
+import time
 import traceback
 from dataclasses import dataclass
 
@@ -76,11 +77,13 @@ class RolloutRequest:
 @dataclass
 class RolloutResult:
     """The rollouts of a :class:`RolloutRequest` (``[envs, steps]`` batches, in order), the learned
-    potential after them (None: stationary) and the actor's random state after them."""
+    potential after them (None: stationary), the actor's random state after them and the seconds
+    the actor took to collect them."""
 
     batches: list
     potential: dict | None
     rng: torch.Tensor
+    seconds: float = 0.0
 
 
 def potential_snapshot(potential) -> dict | None:
@@ -132,6 +135,7 @@ class RolloutActor:
 
     @torch.no_grad()
     def run(self, request: RolloutRequest) -> RolloutResult:
+        t = time.perf_counter()
         own_rng = torch.get_rng_state()
         own_policy = {k: v.clone() for k, v in self.explore.state_dict().items()} if self.restore else None
         try:
@@ -142,9 +146,10 @@ class RolloutActor:
             for counter in request.counters:
                 if counter is not None and self.reseed is not None:
                     self.env.set_seed(rollout_seed(self.reseed, counter))
-                data: TensorDictBase = next(self.batches)
-                out.append(data.clone() if self.restore else data)
-            return RolloutResult(out, potential_snapshot(self.potential), torch.get_rng_state())
+                data: TensorDictBase = next(self.batches)  # a new tensordict per batch (the collector's default)
+                out.append(data)
+            return RolloutResult(out, potential_snapshot(self.potential), torch.get_rng_state(),
+                                 time.perf_counter() - t)
         finally:
             if self.restore:
                 torch.set_rng_state(own_rng)
@@ -154,6 +159,8 @@ class RolloutActor:
 class InlineRollouts:
     """``agent.rollouts=lagged``: a request runs in this process when its result is asked for (after the
     learner's gradient steps, so nothing the learner reads changes under it)."""
+
+    startup_s = 0.0  # nothing to start
 
     def __init__(self, actor: RolloutActor):
         self.actor, self._pending = actor, None
@@ -227,6 +234,7 @@ class ProcessRollouts:
         self._proc.start()
         child.close()
         self._ready, self._in_flight = False, False
+        self.startup_s = 0.0  # how long the first result waited for the child to be built
 
     def _receive(self):
         try:
@@ -247,16 +255,23 @@ class ProcessRollouts:
         if not self._in_flight:
             raise RuntimeError("no rollout request in flight")
         if not self._ready:
+            t = time.perf_counter()
             self._receive()  # "ready"
             self._ready = True
+            self.startup_s = time.perf_counter() - t
         self._in_flight = False
         return self._receive()
 
     def close(self) -> None:
         if self._proc.is_alive():
             try:
+                # a request in flight (a stopped job): take its answer, so that the child is not left
+                # blocked sending it and reads the stop
+                while self._in_flight and self._conn.poll(60):
+                    kind, _ = self._conn.recv()
+                    self._in_flight = kind == "ready"
                 self._conn.send(None)
-            except (BrokenPipeError, OSError):
+            except (BrokenPipeError, EOFError, OSError):
                 pass
             self._proc.join(timeout=30)
             if self._proc.is_alive():

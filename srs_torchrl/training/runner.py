@@ -219,7 +219,10 @@ class EpochJob(Job):
         summary.update(
             measured=measured, env_steps=st.env_steps, train_env_steps_per_run=st.train_env_steps // x.runs,
             gradient_steps=st.gradient_steps, time_s={"rollouts": st.rollout_s, "learning": st.learn_s,
-                                                      "tests": st.test_s},
+                                                      "tests": st.test_s,
+                                                      # async: the child's collection, beside "learning"
+                                                      **({"actor": st.actor_s, "actor_start": st.actor_start_s}
+                                                         if x.rollouts != "sync" else {})},
             subgoals_per_episode=engine.epoch_log.matrix("subgoals", x.runs, cfg.epochs).mean(0).tolist(),
             success_rate_curve=rates.mean(0).tolist(),
         )
