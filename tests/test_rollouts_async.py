@@ -17,6 +17,7 @@ from omegaconf import OmegaConf  # noqa: E402
 from srs_torchrl.config import register_configs  # noqa: E402
 from srs_torchrl.train import CONF_DIR  # noqa: E402
 from srs_torchrl.training.domains.fetch.build import build_fetch_experiment  # noqa: E402
+from srs_torchrl.training.domains.fetch.spec import ddpg_spec  # noqa: E402
 from srs_torchrl.training.offpolicy import OffPolicyTrainer  # noqa: E402
 from srs_torchrl.training.rollout_actor import actor_rng_state  # noqa: E402
 
@@ -125,3 +126,5 @@ def test_sigint_stops_an_async_job_and_its_rollout_process(tmp_path):
 def test_a_bad_rollouts_value_is_refused(tmp_path):
     r = train(*JOB, "agent.rollouts=threads", f"hydra.run.dir={tmp_path}")
     assert r.returncode != 0 and "agent.rollouts='threads'" in r.stderr and "async" in r.stderr
+    with pytest.raises(ValueError, match="child process on the CPU"):
+        ddpg_spec(make(["agent.rollouts=async", "device=cuda"]))

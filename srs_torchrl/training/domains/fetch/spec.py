@@ -87,6 +87,9 @@ def ddpg_spec(cfg: DictConfig) -> DDPGSpec:
                          ("rollouts", ROLLOUT_MODES)):
         if ag[key] not in allowed:
             raise ValueError(f"agent.{key}={ag[key]!r}: expected one of {allowed}")
+    if ag.rollouts == "async" and str(cfg.device) != "cpu":
+        raise ValueError(f"agent.rollouts=async collects in a child process on the CPU; device={cfg.device!r} is "
+                         f"not supported there (use agent.rollouts=sync)")
     for key in ("actor_lr", "critic_lr"):
         if not float(ag[key]) > 0:
             raise ValueError(f"agent.{key}={ag[key]} must be > 0")
