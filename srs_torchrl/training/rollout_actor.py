@@ -66,6 +66,11 @@ class RolloutRequest:
         potential: the learned potential's buffers and update count (None: a stationary potential).
         counters: one entry per rollout batch: the env reseed counter (None: the env is not reseeded).
         rng: the actor's torch random state before these rollouts.
+
+    Examples:
+        >>> request = RolloutRequest({}, None, [0, 1], actor_rng_state(seed=3))
+        >>> RolloutRequest(**vars(request)).counters  # how a checkpoint keeps it: a plain dict
+        [0, 1]
     """
 
     explore: dict
@@ -78,7 +83,13 @@ class RolloutRequest:
 class RolloutResult:
     """The rollouts of a :class:`RolloutRequest` (``[envs, steps]`` batches, in order), the learned
     potential after them (None: stationary), the actor's random state after them and the seconds
-    the actor took to collect them."""
+    the actor took to collect them.
+
+    Examples:
+        >>> result = RolloutResult([], None, actor_rng_state(seed=0))
+        >>> result.batches, result.seconds
+        ([], 0.0)
+    """
 
     batches: list
     potential: dict | None
@@ -158,7 +169,18 @@ class RolloutActor:
 
 class InlineRollouts:
     """``agent.rollouts=lagged``: a request runs in this process when its result is asked for (after the
-    learner's gradient steps, so nothing the learner reads changes under it)."""
+    learner's gradient steps, so nothing the learner reads changes under it).
+
+    Examples:
+        >>> from tensordict import TensorDict
+        >>> from tensordict.nn import TensorDictModule
+        >>> policy = TensorDictModule(torch.nn.Linear(1, 1), in_keys=["x"], out_keys=["y"])
+        >>> batches = iter([TensorDict({"x": torch.rand(2, 3, 1)}, [2, 3])])
+        >>> rollouts = InlineRollouts(RolloutActor(None, policy, batches))
+        >>> rollouts.submit(RolloutRequest(policy.state_dict(), None, [None], actor_rng_state(0)))
+        >>> len(rollouts.result().batches)
+        1
+    """
 
     startup_s = 0.0  # nothing to start
 
@@ -223,6 +245,14 @@ class ProcessRollouts:
     Args:
         config: the job's config as a plain container (``OmegaConf.to_container(cfg, resolve=True)``).
         threads: torch threads of the child (the learner's count).
+
+    Example (what ``OffPolicyTrainer`` does with ``agent.rollouts=async``; ``tests/test_rollouts_async.py``)::
+
+        rollouts = ProcessRollouts(OmegaConf.to_container(cfg, resolve=True))
+        rollouts.submit(request)   # returns at once; the child collects
+        ...                        # the learner's gradient steps
+        result = rollouts.result()
+        rollouts.close()
     """
 
     def __init__(self, config: dict, threads: int = 1):
