@@ -52,6 +52,14 @@ def test_async_collects_what_lagged_collects(lagged, asynchronous, tmp_path_fact
     assert rows(sync) != rows(lagged)  # the lag changes the data (one cycle of gradient steps behind)
 
 
+def test_async_collects_what_lagged_collects_single_goal_two_rollouts_per_cycle(tmp_path_factory):
+    """The single-goal task without HER (its envs are never reseeded: a reset does not depend on what
+    came before), two rollout batches per request."""
+    single = [*JOB, "env.goal=single", "agent.her=none", "agent.rollouts_per_cycle=2", "epochs=1"]
+    jobs = [finished_job(tmp_path_factory, *single, f"agent.rollouts={m}") for m in ("lagged", "async")]
+    assert rows(jobs[0]) == rows(jobs[1])
+
+
 def test_without_updates_and_noise_the_lag_changes_nothing(tmp_path_factory):
     """With no gradient steps and no exploration noise the policy changes only through the normaliser,
     which a request carries as it is after the cycle's rollouts are stored: sync, lagged and async give
