@@ -26,7 +26,7 @@ for the child to be built, once per job, left out of the ratios), and ``epoch_ov
 is its wall time over the ``sync`` epoch's gradient steps, which ran with nothing beside them.
 
     python benchmarks/pickplace_throughput.py --env pickplace --shaping hsrs --workers 16 --cycles 50 \
-        --repeats 0 --epoch-rollouts sync async agent.batch_size=2048
+        --repeats 0 agent.batch_size=2048 --epoch-rollouts sync async     # (the overrides before it)
 """
 from __future__ import annotations
 

@@ -686,3 +686,28 @@ def test_pickplace_folded_epochs_in_the_authors_env_steps():
             "never" if ttt[t] is None else f"{ttt[t] * 40000 / 15000:.1f}" for t in ("0.2", "0.4"))
     for job, epochs in ours.items():
         _assert_in(f"{job} {epochs} of the authors' epochs", PICKPLACE)
+
+
+# -- pick-and-place with agent.rollouts=async (issue 23) -------------------------------------------
+ASYNC = "pickplace_folded_async"
+
+
+def test_pickplace_async_check_curve_thresholds_and_time():
+    """The async job's curve, its thresholds, the sync rows beside it and its time split, recomputed."""
+    s = _summary(ASYNC, "hsrs_s0")
+    assert s["method"] == "hsrs" and s["seed"] == 0 and _config_value(ASYNC, "hsrs_s0", "agent", "rollouts") == "async"
+    _assert_in("| HSRS async s0 | " + " | ".join(f"{v:.2f}" for v in s["success_rate_curve"]) + " |", ASYNC)
+    for job in ("hsrs_s0", "hsrs_s1"):
+        sync = _summary(PICKPLACE, job)
+        row = " | ".join(f"{v:.2f}" for v in sync["success_rate_curve"][:len(s["success_rate_curve"])])
+        _assert_in(f"| HSRS s{sync['seed']} (sync) | {row} |", ASYNC)
+    ttt = s["per_run"][0]["time_to_threshold"]
+    _assert_in(f"HSRS async s0: {ttt['0.2']} / {ttt['0.4']} / {ttt['0.6']} epochs", ASYNC)
+    t = s["time_s"]
+    _assert_in(f"{s['wall_s']:.1f} s of wall time for {s['epochs']} epochs", ASYNC)
+    _assert_in(f"the gradient steps took {t['learning']:.1f} s ({s['gradient_steps']:,} steps, "
+               f"{1000 * t['learning'] / s['gradient_steps']:.1f} ms each)", ASYNC)
+    _assert_in(f"storing {t['rollouts']:.1f} s, the test episodes {t['tests']:.1f} s", ASYNC)
+    _assert_in(f"collecting, beside the gradient steps. So an epoch took **{(s['wall_s'] - t['actor_start']) / t['learning']:.2f}x "
+               f"its\ngradient steps**".replace("\n", " "), ASYNC)
+    _assert_in(f"rollout process spent {t['actor']:.1f} s", ASYNC)

@@ -6,6 +6,8 @@
 #   python -m srs_torchrl.train experiment=pickplace_folded seed=0
 #   python -m srs_torchrl.train experiment=pickplace_folded seed=1 hydra.sweep.dir=<the same folder>/seed1
 #   python -m srs_torchrl.report <folder>
+# With a free core per job, agent.rollouts=async runs the rollouts beside the gradient steps (one cycle
+# behind): an epoch 155 s instead of 200 s here (docs/benchmarks_pickplace.md).
 defaults:
   - override /env: pickplace
   - override /agent: pickplace
