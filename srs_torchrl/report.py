@@ -232,6 +232,20 @@ def _mean_sd(x: np.ndarray) -> tuple[float, float]:
     return float(x.mean()), float(x.std(ddof=1)) if x.size > 1 else math.nan
 
 
+#: Settings added to an agent after jobs were run, with the value that every job made before the key
+#: existed ran with: a job whose config lacks the key pools with jobs that state that value, and is
+#: refused beside any other. (agent.rollouts, c38cb9d: before it every DDPG job collected ``sync``.)
+ADDED_AGENT_SETTINGS = {"ddpg": {"rollouts": "sync"}}
+
+
+def _agent_settings(cfg: dict) -> dict | None:
+    """A job's agent config, with the :data:`ADDED_AGENT_SETTINGS` it predates filled in."""
+    agent = cfg.get("agent")
+    if not isinstance(agent, dict):
+        return agent
+    return {**ADDED_AGENT_SETTINGS.get(agent.get("name"), {}), **agent}
+
+
 def _conditions(jobs: list[Job]) -> dict[tuple[str, str], list[Job]]:
     """Jobs pooled by (env, condition label); the label adds eta where one method has several."""
     etas: dict[tuple[str, str], set] = {}
@@ -247,7 +261,7 @@ def _conditions(jobs: list[Job]) -> dict[tuple[str, str], list[Job]]:
     # the label (the terminal potential, the agent's settings) may not differ within a group.
     for (env, label), js in out.items():
         for what, of in (("shaping.terminal_potential", lambda c: (c.get("shaping") or {}).get("terminal_potential")),
-                         ("agent", lambda c: c.get("agent"))):
+                         ("agent", _agent_settings)):
             seen = {json.dumps(of(j.cfg), sort_keys=True, default=str) for j in js}
             if len(seen) > 1:
                 raise ValueError(f"{env}/{label}: the jobs differ in {what} ({', '.join(str(j.path) for j in js)}); "

@@ -281,3 +281,25 @@ def test_the_report_scores_both_conventions_and_the_series_level_tests(tmp_path)
     assert "Scoring: the authors' convention" in md2 and "### Scored under our convention" in md2
     asym = list(csv.DictReader((tmp_path / "authors" / "asymptotic.csv").open()))
     assert float(next(a for a in asym if a["method"] == "HSRS")["mean"]) == pytest.approx(39.0)
+
+
+def test_pooling_fills_in_agent_settings_added_after_a_job_ran():
+    """A DDPG job from before ``agent.rollouts`` existed (its config lacks the key) ran ``sync``: it pools
+    with a job that says ``rollouts: sync`` and is refused beside one that says ``async``; a missing key
+    the report knows no past value of (``norm_goals``) is still refused."""
+    from srs_torchrl.report import Job, _conditions
+
+    def job(name, **agent):
+        cfg = {"agent": {"name": "ddpg", "batch_size": 2048, "norm_goals": "relabelled", **agent},
+               "shaping": {"name": "hsrs", "terminal_potential": "zero"}}
+        for k in [k for k, v in cfg["agent"].items() if v is None]:
+            del cfg["agent"][k]
+        curve = np.zeros((1, 3))
+        return Job(Path(name), "pickplace", "hsrs", 1.0, cfg, curve, np.ones((1, 3), bool), np.zeros(1), "success")
+
+    old, sync = job("old"), job("sync", rollouts="sync")
+    assert [len(js) for js in _conditions([old, sync]).values()] == [2]
+    with pytest.raises(ValueError, match="differ in agent"):
+        _conditions([old, job("async", rollouts="async")])
+    with pytest.raises(ValueError, match="differ in agent"):
+        _conditions([sync, job("no_norm_goals", rollouts="sync", norm_goals=None)])
