@@ -225,3 +225,15 @@ def test_a_non_finite_loss_stops_learning_before_the_update():
             assert torch.equal(v, actor_before[k])  # nothing was stepped
     finally:
         x.env.close()
+
+
+@pytest.mark.parametrize("variant, cls", [("paper", "NaivePotential"), ("authors", "NaiveTransitionPotential"),
+                                          ("entry_bonus", "NaiveEntryBonus")])
+def test_nrs_variant_reaches_the_fetch_shaping(variant, cls):
+    """``shaping.variant`` builds its own naive potential in the Fetch trainer (it once built the paper's
+    whatever the variant: two jobs of one seed, paper and authors, were identical)."""
+    x = build_fetch_experiment(make(["shaping=nrs", f"shaping.variant={variant}", *SINGLE]))
+    try:
+        assert type(x.shaping.potential).__name__ == cls
+    finally:
+        x.env.close()

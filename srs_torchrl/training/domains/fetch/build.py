@@ -100,7 +100,8 @@ def build_fetch_experiment(cfg: DictConfig) -> OffPolicyExperiment:
     if box is not None:
         # learned: one value table per learning, shared by its workers
         potential = make_potential(spec.shaping.potential, spec.shaping.eta, num_subgoals=box.series.num_subgoals,
-                                   groups=learnings, lr=sh.learned_lr, init=sh.learned_init)
+                                   groups=learnings, lr=sh.learned_lr, init=sh.learned_init,
+                                   variant=spec.shaping.variant)
         per_env = box.repeat(w)
         shaping = SubgoalShaping(per_env.series.to(spec.device),
                                  achiever=BoxAchiever(per_env.half_widths.to(spec.device), indices=box.indices),
