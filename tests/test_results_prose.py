@@ -711,3 +711,33 @@ def test_pickplace_async_check_curve_thresholds_and_time():
     _assert_in(f"collecting, beside the gradient steps. So an epoch took **{(s['wall_s'] - t['actor_start']) / t['learning']:.2f}x "
                f"its\ngradient steps**".replace("\n", " "), ASYNC)
     _assert_in(f"rollout process spent {t['actor']:.1f} s", ASYNC)
+
+
+# -- pick-and-place, NRS in the authors' form (issue 23) --------------------------------------------
+NRS_AUTHORS = "pickplace_folded_nrs_authors"
+
+
+def _epochs_to(s: dict, n: int) -> str:
+    """Epochs to 0.2 / 0.4 / 0.6 / 0.8 within a curve's first ``n`` epochs ("never" where not)."""
+    curve = s["success_rate_curve"][:n]
+    first = [next((i + 1 for i, v in enumerate(curve) if v >= t), None) for t in (0.2, 0.4, 0.6, 0.8)]
+    return " / ".join("never" if e is None else str(e) for e in first)
+
+
+def test_pickplace_nrs_authors_rows_and_thresholds():
+    """The authors'-form NRS job's curve and thresholds, beside the first epochs of the paper-form NRS,
+    HSRS and DDPG jobs of the same seed, recomputed from the summaries."""
+    job = "nrs_authors_s1"
+    s = _summary(NRS_AUTHORS, job)
+    assert s["method"] == "nrs" and _config_value(NRS_AUTHORS, job, "shaping", "variant") == "authors"
+    n = len(s["success_rate_curve"])
+    _assert_in(f"| NRS authors s{s['seed']} | " + " | ".join(f"{v:.2f}" for v in s["success_rate_curve"]) + " |",
+               NRS_AUTHORS)
+    _assert_in(f"NRS authors s{s['seed']}: {_epochs_to(s, n)} epochs", NRS_AUTHORS)
+    for other, label in ((f"nrs_s{s['seed']}", "NRS (paper)"), (f"hsrs_s{s['seed']}", "HSRS"),
+                         (f"none_s{s['seed']}", "DDPG")):
+        o = _summary(PICKPLACE, other)
+        assert _config_value(PICKPLACE, other, "shaping", "variant") == "paper"
+        _assert_in(f"| {label} s{o['seed']} | " + " | ".join(f"{v:.2f}" for v in o["success_rate_curve"][:n]) + " |",
+                   NRS_AUTHORS)
+        _assert_in(f"{label} s{o['seed']}: {_epochs_to(o, n)} epochs", NRS_AUTHORS)

@@ -1,0 +1,84 @@
+env:
+  name: pickplace
+  gym_id: FetchPickAndPlace-v4
+  goal: multi
+  runs: 10
+  workers: 16
+  parallel: false
+  mp_start_method: null
+  serial_env: false
+  max_steps: 50
+  epochs: 200
+  fix_goal: true
+  fix_object: true
+  eta: 1.0
+  nrs_eta: 1.0
+  srs_potential: learned
+  subgoal_margin: null
+  range_episodes: 20
+  metrics:
+    thresholds:
+    - 0.2
+    - 0.4
+    - 0.6
+    - 0.8
+    smoothing: 1
+    asymptotic_window: 5
+    convention: ours
+agent:
+  name: ddpg
+  gamma: 0.98
+  hidden: 256
+  layers: 3
+  actor_lr: 0.001
+  critic_lr: 0.001
+  polyak: 0.95
+  action_l2: 1.0
+  max_u: 1.0
+  clip_obs: 200.0
+  norm_eps: 0.01
+  norm_clip: 5.0
+  clip_return: true
+  noise_eps: 0.2
+  random_eps: 0.3
+  buffer_size: 3000000
+  batch_size: 2048
+  cycles: 50
+  rollouts_per_cycle: 1
+  batches: 40
+  test_rollouts: 10
+  her: future
+  replay_k: 4
+  her_sampler: index
+  norm_goals: relabelled
+  rollouts: sync
+shaping:
+  name: nrs
+  potential: naive
+  subgoals: human
+  eta: 1.0
+  terminal_potential: zero
+  generate_series: 10
+  generate_length: 2
+  generate_seed: null
+  learned_lr: 0.1
+  learned_init: 0.0
+  variant: authors
+logger:
+  name: tensorboard
+  log_interval: 50
+runs: 1
+episodes: null
+epochs: 10
+seed: 1
+device: cpu
+threads: 1
+steps_per_batch: 1
+engine: auto
+kernel: auto
+compile: false
+progress: false
+checkpoint_interval_s: 120.0
+resume: null
+reproduces: authors
+output_dir: /work/jobs/ppv/nrs_authors_s1/0_pickplace_nrs_seed1
