@@ -741,3 +741,32 @@ def test_pickplace_nrs_authors_rows_and_thresholds():
         _assert_in(f"| {label} s{o['seed']} | " + " | ".join(f"{v:.2f}" for v in o["success_rate_curve"][:n]) + " |",
                    NRS_AUTHORS)
         _assert_in(f"{label} s{o['seed']}: {_epochs_to(o, n)} epochs", NRS_AUTHORS)
+
+
+def test_pickplace_epochs_rebuilt_from_summaries_give_the_reports_times(tmp_path):
+    """tools/epochs_from_summary.py: the committed jobs' rebuilt epochs.csv read back (as the report reads
+    them) to each summary's curve, and their times to threshold are the committed time_to_threshold.csv's."""
+    import importlib.util
+    import sys
+
+    from srs_torchrl.report import find_jobs, time_to_threshold
+
+    spec = importlib.util.spec_from_file_location("epochs_from_summary", ROOT / "tools" / "epochs_from_summary.py")
+    tool = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = tool
+    spec.loader.exec_module(tool)
+    tool.rebuild(RESULTS / PICKPLACE / "jobs", tmp_path)
+    jobs = find_jobs([tmp_path])
+    assert len(jobs) == len(_pickplace_jobs())
+    means = {}
+    for j in jobs:
+        s = _summary(PICKPLACE, j.path.name)
+        assert np.allclose(j.curve[0], s["success_rate_curve"], rtol=0, atol=5e-7)
+        ttt = time_to_threshold(j.curve, j.reached_goal, [0.2, 0.4, 0.6, 0.8], 1, "success")[0]
+        assert [None if np.isnan(t) else int(t) for t in ttt] == [s["per_run"][0]["time_to_threshold"][t]
+                                                                  for t in ("0.2", "0.4", "0.6", "0.8")]
+        means.setdefault(PICKPLACE_LABELS[s["method"]], []).append(np.where(np.isnan(ttt), s["epochs"], ttt))
+    rows = {(r["threshold"], r["method"]): r for r in _csv(PICKPLACE, "time_to_threshold.csv")}
+    for label, v in means.items():
+        for k, t in enumerate(("0.2", "0.4", "0.6", "0.8")):
+            assert float(rows[(t, label)]["mean_capped"]) == pytest.approx(np.mean([x[k] for x in v]))
